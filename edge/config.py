@@ -109,6 +109,14 @@ class RowsConfig(_Strict):
     claim_tol_frac: float = Field(0.02, gt=0, description="a kept row claims the mask within this share of the height of it")
     min_own_share: float = Field(0.5, ge=0, le=1, description="a row needs this share of its covered length outside the claims of stronger rows (duplicates, bridges)")
     no_cross_top_frac: float = Field(0.35, ge=0, le=1, description="rows may not cross below this share of the height (1 = allow)")
+    vanishing_point: bool = Field(True, description="straight rows: fit their common vanishing point and search the fan of lines through it for rows (off = the fitted rows as they are)")
+    vp_tol_frac: float = Field(0.05, gt=0, description="vanishing point: a row passing within this share of the height of it is an inlier")
+    vp_min_inlier_share: float = Field(0.4, gt=0, le=1, description="... the inliers must hold this share of the rows' support, and be at least 3")
+    vp_max_y_frac: float = Field(0.3, le=1, description="... and it must lie above this share of the height (rows converge ahead)")
+    vp_min_y_frac: float = Field(-3.0, lt=0, description="... and below this (further up, the rows are nearly parallel: the fan is not used)")
+    fan_top_frac: float = Field(0.3, ge=0, lt=1, description="fan: lines are scored from this share of the height down to the bottom")
+    fan_min_score: float = Field(0.3, gt=0, le=2, description="fan: a row's mean mask strength along the line, as a share of the threshold")
+    fan_min_sep_frac: float = Field(0.05, gt=0, lt=1, description="fan: rows at least this share of the width apart at three quarters of the height")
 
 
 class CameraMount(_Strict):

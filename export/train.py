@@ -114,6 +114,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--limit", type=int, default=None, help="use only the first N images of each split (smoke runs)")
     ap.add_argument("--val-limit", type=int, default=None, help="use only the first N val images (quick ablations)")
     ap.add_argument("--steps-per-epoch", type=int, default=None, help="cap optimiser steps per epoch (smoke runs)")
+    ap.add_argument("--init", type=Path, default=None,
+                    help="start from this checkpoint's weights (fine-tuning; fresh optimiser and schedule)")
+    ap.add_argument("--grey", type=float, default=AugmentSpec.grey,
+                    help="probability of a greyscale training view (robustness to other cameras)")
     ap.add_argument("--no-progress", action="store_true")
     return ap.parse_args(argv)
 
@@ -154,11 +158,19 @@ def main(argv: list[str] | None = None) -> int:
             meta.setdefault("resumes", []).append({"after_epoch": start_epoch, "epochs": args.epochs})
             meta_path.write_text(json.dumps(meta, indent=2))
     else:
+        if args.init is not None:
+            try:
+                ck = torch.load(args.init, map_location="cpu", weights_only=False)
+                net.load_state_dict(ck["model"])
+            except (OSError, KeyError, RuntimeError) as e:
+                print(f"edge-train: --init {args.init}: {e}", file=sys.stderr)
+                return 2
+            print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1})", file=sys.stderr)
         (args.out / "args.json").write_text(json.dumps({**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                                                         "extra": [str(e) for e in args.extra],
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
-    aug = AugmentSpec(out_size=size)
+    aug = AugmentSpec(out_size=size, grey=args.grey)
     for epoch in range(start_epoch, args.epochs):
         rng = np.random.default_rng([args.seed, epoch])
         torch.manual_seed(args.seed * 1000 + epoch)

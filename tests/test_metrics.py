@@ -199,15 +199,21 @@ def test_image_metrics_is_a_plain_record():
 
 @pytest.mark.crdld
 def test_real_labels_against_themselves(crdld):
-    items = []
+    items, extracted = [], []
     for f in sorted((crdld / "val" / "label").glob("*.jpg"))[:12]:
         lab = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
         rows = gt_rows_from_label(lab)
         assert 3 <= len(rows) <= 13, f.name
-        items.append(image_metrics(lab, lab, gt_rows=rows, name=f.name))
+        items.append(image_metrics(lab, lab, pred_rows=rows, gt_rows=rows, name=f.name))
+        extracted.append(image_metrics(lab, lab, gt_rows=rows, name=f.name))  # the runtime's own extraction
         shifted = image_metrics(np.roll(lab, 3, axis=1), lab, gt_rows=rows)
         assert shifted.crda < 0.95 and shifted.iou < 0.6  # a 3 px shift costs CRDA and IoU
     agg = aggregate(items)
     assert agg["iou"] == 1.0 and agg["angle_error_deg"] == 0.0 and agg["angle_defined_share"] == 1.0
     assert agg["crda"] == pytest.approx(1.0) and agg["row_precision"] == 1.0 and agg["row_recall"] == 1.0
     assert agg["centre_hit_rate"] == 1.0
+    # the runtime's extraction (a common vanishing point for straight rows) reproduces the label's own
+    # rows almost exactly: hand-drawn label lines do not meet at exactly one point
+    ext = aggregate(extracted)
+    assert ext["crda"] > 0.98 and ext["row_precision"] > 0.98 and ext["row_recall"] > 0.98
+    assert ext["centre_hit_rate"] == 1.0 and ext["centre_angle_err_deg"] < 0.5

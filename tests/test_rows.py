@@ -60,6 +60,64 @@ def test_parallel_rows_are_separated():
     assert [round(r.x_bottom / 100) for r in rows] == [1, 2, 3, 4, 5]
 
 
+def _rows_key(rows):
+    return [(round(r.x_bottom, 3), round(r.angle_deg, 3), r.curved) for r in rows]
+
+
+@pytest.mark.crdld
+def test_vanishing_point_helps_on_real_model_masks(crdld, default_model):
+    """On the shipped model's masks of 60 real val images (run as edge-eval does: 512x512 shown at
+    16:9, tiles), the fan through the vanishing point scores a higher CRDA and hits the centre row at
+    least as often as the fitted rows alone."""
+    from edge.config import Config
+    from edge.evaluate import list_labelled
+    from edge.metrics import gt_rows_from_label, row_scores
+    from edge.pipeline import Pipeline
+
+    cfg = Config()
+    cfg.model.path = default_model
+    pipe = Pipeline(cfg)
+    scores = {True: [], False: []}
+    for img_path, lab_path in list_labelled(crdld / "val")[:60]:
+        bgr = cv2.resize(cv2.imread(str(img_path)), (512, 512), interpolation=cv2.INTER_AREA)
+        mask = pipe.mask(cv2.resize(bgr, (910, 512), interpolation=cv2.INTER_LINEAR))
+        lab = cv2.imread(str(lab_path), cv2.IMREAD_GRAYSCALE)
+        gt = gt_rows_from_label((cv2.resize(lab, (512, 512), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8))
+        for vp in (True, False):
+            rows = extract_rows(mask, RowsConfig(vanishing_point=vp), threshold=pipe.threshold)
+            rows = [r.scaled(512 / mask.shape[1], 512 / mask.shape[0]) for r in rows]
+            scores[vp].append(row_scores(rows, gt, 512, 512))
+    crda = {k: np.mean([s.crda for s in v if s.crda is not None]) for k, v in scores.items()}
+    hit = {k: np.mean([s.centre_hit for s in v if s.centre_hit is not None]) for k, v in scores.items()}
+    assert crda[True] > crda[False] + 0.01, crda
+    assert hit[True] >= hit[False], hit
+
+
+def test_vanishing_point_left_alone_for_parallel_and_curved_rows():
+    """Top-down views (parallel rows) and curved rows have no common vanishing point: the fan is not used."""
+    par = np.zeros((512, 512), np.uint8)
+    for xb in [60, 160, 260, 360, 460]:
+        cv2.line(par, (xb, 511), (xb + 60, 0), 255, 6)
+    cur = np.zeros((512, 512), np.uint8)
+    y = np.arange(512, dtype=np.float64)
+    for xb in [80, 200, 320, 440]:
+        x = xb + 0.0003 * (511 - y) ** 2 - 0.15 * (511 - y)
+        cv2.polylines(cur, [np.stack([x, y], 1).round().astype(np.int32)], False, 255, 7)
+    off = RowsConfig(vanishing_point=False)
+    for m in (par, cur):
+        assert _rows_key(extract_rows(m)) == _rows_key(extract_rows(m, off))
+
+
+def test_vanishing_point_rows_match_converging_truth_at_frame_size():
+    """With the fan on, rows of a clean converging mask stay within 1 px and 0.3 degrees of the truth."""
+    m, angles = converging([40, 150, 256, 360, 470])
+    for cfg in (RowsConfig(), RowsConfig(vanishing_point=False)):
+        rows = extract_rows(m, cfg)
+        assert len(rows) == 5
+        for r, a, xb in zip(rows, angles, [40, 150, 256, 360, 470], strict=True):
+            assert abs(r.angle_deg - a) < 0.3 and abs(r.x_bottom - xb) < 1.0
+
+
 def test_rows_span_to_the_border_across_gaps():
     """A row broken by plant gaps is one row drawn from the image bottom to the top border."""
     m = np.zeros((512, 512), np.uint8)
