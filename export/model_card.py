@@ -32,6 +32,27 @@ def table(tables: dict[str, dict]) -> list[str]:
     return out
 
 
+def _parent_run(ckpt: Path) -> list[str]:
+    """Markdown lines describing the run a fine-tuned model was initialised from (its args.json and log)."""
+    run = ckpt.parent
+    try:
+        args = json.loads((run / "args.json").read_text())
+        log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines() if x.strip()]
+    except (OSError, ValueError):
+        return [f"Initialised from `{ckpt}` (its run folder is not available)."]
+    best = max(log, key=lambda r: r["val_iou"])
+    out = [f"### Initialisation: `{run}`", "",
+           f"From scratch: loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
+           f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
+           f"{len(log)} epochs (resumes: {args.get('resumes', [])}); `{ckpt.name}` is epoch {best['epoch']} "
+           f"(val IoU {best['val_iou']:.3f}).", "",
+           "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
+    for r in log:
+        out.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
+                   f"{r['val_threshold']} | {r['seconds']:.0f} |")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=Path, default=Path("edge/models"))
@@ -48,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     ev = json.loads(a.eval.read_text())
     card["val_metrics"] = {"source": str(a.eval), "tables": ev["tables"]["all"]}
     card["training"] = {k: args.get(k) for k in ("data", "spec", "loss", "pos_weight", "lr", "batch", "seed",
-                                                 "train_images", "val_images", "parameters", "resumes")}
+                                                 "train_images", "val_images", "parameters", "resumes", "grey", "init")}
     card["training"]["epochs_run"] = len(log)
     card_path.write_text(json.dumps(card, indent=2) + "\n")
 
@@ -75,16 +96,19 @@ def main(argv: list[str] | None = None) -> int:
            f"with one warm-up epoch and cosine decay, batch {args['batch']}, seed {args['seed']}, {len(log)} epochs run "
            f"on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} (val IoU {best['val_iou']:.3f} at threshold "
            f"{best['val_threshold']}). Resumed runs: {args.get('resumes', [])} (the cosine schedule follows the "
-           f"final epoch count from the resume on).", "",
+           f"final epoch count from the resume on)."
+           + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else ""), "",
            "Augmentation (`export/data.py: AugmentSpec`): random crops (35-100 % of the area, biased to the lower "
            "image) with aspect changes (w/h 0.45-1.4, so 512x512 tiles of 16:9 frames look like training data), "
            "rotation +-8 deg, horizontal flips, hue (+-16 deg always, +-80 deg for 15 %), saturation, brightness, "
-           "contrast, white balance, plant growth/shrink (morphology on excess green), shadows, greyscale, blur, "
-           "noise, JPEG artefacts.", "",
+           "contrast, white balance, plant growth/shrink (morphology on excess green), shadows, greyscale "
+           f"({100 * float(args.get('grey', 0.08)):.0f} % of views), blur, noise, JPEG artefacts.", "",
            "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
     for r in log:
         md.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
                   f"{r['val_threshold']} | {r['seconds']:.0f} |")
+    if args.get("init"):
+        md += ["", *_parent_run(Path(args["init"]))]
     md += ["", "## Validation (edge-eval, onnxruntime, CRDLD val)", "",
            f"`edge-eval {ev['data']}`; model `{ev['model']['path']}` (sha256 {ev['model']['sha256']}); metrics at "
            f"{ev['size']}x{ev['size']}; the 16:9 aspect restored before the pipeline. {ev['notes']}", ""]

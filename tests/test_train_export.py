@@ -104,6 +104,37 @@ def test_train_resume_export_and_quantise(data: Path, tmp_path: Path) -> None:
     assert {"QuantizeLinear", "DequantizeLinear"} <= ops
 
 
+def test_fine_tune_from_init_and_card_names_both_runs(data: Path, tmp_path: Path) -> None:
+    """--init starts from a checkpoint's weights (fresh optimiser); the model card describes both runs."""
+    base = ["--data", str(data), "--spec", "tiny", "--batch", "4", "--no-progress", "--seed", "3"]
+    first, second = tmp_path / "first", tmp_path / "second"
+    assert train.main([*base, "--out", str(first), "--epochs", "1"]) == 0
+    ck = torch.load(first / "best.pt", map_location="cpu", weights_only=False)
+    assert train.main([*base, "--out", str(second), "--epochs", "1", "--init", str(first / "best.pt"),
+                       "--grey", "0.5", "--steps-per-epoch", "1", "--lr", "1e-9"]) == 0
+    ck2 = torch.load(second / "best.pt", map_location="cpu", weights_only=False)
+    # one step at lr 1e-9: the weights are the first run's, not a fresh initialisation
+    key = next(k for k, v in ck["model"].items() if v.dtype.is_floating_point and v.ndim == 4)
+    w1, w2 = ck["model"][key], ck2["model"][key]
+    assert torch.allclose(w1, w2, atol=1e-5)
+    args = json.loads((second / "args.json").read_text())
+    assert args["init"] == str(first / "best.pt") and args["grey"] == 0.5
+    assert train.main([*base, "--out", str(tmp_path / "bad"), "--init", str(tmp_path / "missing.pt")]) == 2
+
+    models = tmp_path / "models"
+    assert onnx_export.main([str(second / "best.pt"), "--out", str(models), "--calib", str(data / "train" / "image"),
+                             "--calib-n", "4", "--val", str(data / "val")]) == 0
+    ev = {"data": "val", "size": 512, "notes": "", "model": {"path": "m.onnx", "sha256": "x"},
+          "tables": {"all": {"unet-tiles": {"crda": 0.5, "n_images": 4}}}}
+    (tmp_path / "ev.json").write_text(json.dumps(ev))
+    from export import model_card
+
+    assert model_card.main(["--models", str(models), "--run", str(second), "--eval", str(tmp_path / "ev.json")]) == 0
+    md = (models / "MODEL_CARD.md").read_text()
+    assert f"Initialised from `{first / 'best.pt'}`" in md and f"### Initialisation: `{first}`" in md
+    assert "greyscale (50 % of views)" in md
+
+
 def test_export_names_a_missing_checkpoint(tmp_path: Path, capsys) -> None:
     assert onnx_export.main([str(tmp_path / "nope.pt"), "--out", str(tmp_path)]) == 2
     assert "nope.pt" in capsys.readouterr().err
