@@ -112,6 +112,7 @@ class RowsConfig(_Strict):
     vanishing_point: bool = Field(True, description="straight rows: fit their common vanishing point and search the fan of lines through it for rows (off = the fitted rows as they are)")
     vp_tol_frac: float = Field(0.05, gt=0, description="vanishing point: a row passing within this share of the height of it is an inlier")
     vp_min_inlier_share: float = Field(0.4, gt=0, le=1, description="... the inliers must hold this share of the rows' support, and be at least 3")
+    vp_max_curved_share: float = Field(0.3, ge=0, le=1, description="... and curved rows may hold at most this share of the support (a curved field keeps its fitted rows)")
     vp_max_y_frac: float = Field(0.3, le=1, description="... and it must lie above this share of the height (rows converge ahead)")
     vp_min_y_frac: float = Field(-3.0, lt=0, description="... and below this (further up, the rows are nearly parallel: the fan is not used)")
     fan_top_frac: float = Field(0.3, ge=0, lt=1, description="fan: lines are scored from this share of the height down to the bottom")

@@ -54,8 +54,9 @@ working height (``RowsConfig.work_height``) and is scaled back:
    lines through that point is searched instead: each line is scored by the mean mask strength along
    it below ``fan_top_frac`` of the height, and its peaks are the rows (then refitted to their own
    centre points in a narrow band).  A weak row that the Hough stage missed is found, and a line
-   crossing the rows through plant blobs is not a candidate at all.  Curved rows and top-down views
-   (nearly parallel rows) keep the fitted rows of step 7.
+   crossing the rows through plant blobs is not a candidate at all.  Curved fields (curved rows
+   holding more than ``vp_max_curved_share`` of the support; a lone curved fragment among straight
+   rows is clutter and is replaced) and top-down views (nearly parallel rows) keep step 7's rows.
 
 Coordinates: image pixels, x right, y down, origin top-left, pixel centres at integers.
 Angles are degrees from vertical, POSITIVE when the row's far (top) end lies to the RIGHT of its near
@@ -1072,11 +1073,12 @@ def extract_rows(mask: np.ndarray, cfg: RowsConfig | None = None, threshold: flo
     r = max(1, int(round(cfg.cover_tol_frac * hw)))  # mask within r px (a disc) of a step covers it
     near_mask = cv2.dilate(on.view(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))) > 0
     rows = _make_rows(m, near_mask, cfg, hw, ww, sx, sy, H, W)
-    if cfg.vanishing_point and len(rows) >= 3 and not any(r.curved for r in rows):
-        work = [r.scaled(sx, sy) for r in rows]
-        vp = _vanishing_point(work, cfg, hw)
+    curved_share = sum(r.support_px for r in rows if r.curved) / max(1e-9, sum(r.support_px for r in rows))
+    straight = [r.scaled(sx, sy) for r in rows if not r.curved]
+    if cfg.vanishing_point and len(straight) >= 3 and curved_share <= cfg.vp_max_curved_share:
+        vp = _vanishing_point(straight, cfg, hw)
         if vp is not None:
-            fan = _fan_rows(strength, near_mask, vp, cfg, threshold, hw, ww, px, py, work)
+            fan = _fan_rows(strength, near_mask, vp, cfg, threshold, hw, ww, px, py, straight)
             if fan:
                 rows = [_to_mask_px(r, sx, sy, W, H) for r in fan]
     rows.sort(key=lambda r: r.x_bottom)

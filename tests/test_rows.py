@@ -66,7 +66,7 @@ def _rows_key(rows):
 
 @pytest.mark.crdld
 def test_vanishing_point_helps_on_real_model_masks(crdld, default_model):
-    """On the shipped model's masks of 60 real val images (run as edge-eval does: 512x512 shown at
+    """On the shipped model's masks of all 237 real val images (run as edge-eval does: 512x512 shown at
     16:9, tiles), the fan through the vanishing point scores a higher CRDA and hits the centre row at
     least as often as the fitted rows alone."""
     from edge.config import Config
@@ -78,7 +78,7 @@ def test_vanishing_point_helps_on_real_model_masks(crdld, default_model):
     cfg.model.path = default_model
     pipe = Pipeline(cfg)
     scores = {True: [], False: []}
-    for img_path, lab_path in list_labelled(crdld / "val")[:60]:
+    for img_path, lab_path in list_labelled(crdld / "val"):
         bgr = cv2.resize(cv2.imread(str(img_path)), (512, 512), interpolation=cv2.INTER_AREA)
         mask = pipe.mask(cv2.resize(bgr, (910, 512), interpolation=cv2.INTER_LINEAR))
         lab = cv2.imread(str(lab_path), cv2.IMREAD_GRAYSCALE)
