@@ -703,14 +703,16 @@ def _fan_rows(strength: np.ndarray, near_mask: np.ndarray, vp: tuple[float, floa
     lo = min(0.0, (0.0 - xv * t0) / (1.0 - t0))       # bottom x of the lines through the corners at y_top
     hi = max(ww - 1.0, (ww - 1.0 - xv * t0) / (1.0 - t0))
     xb = np.arange(math.floor(lo), math.ceil(hi) + 1.0, 1.0)
-    xg = xb[:, None] * (1.0 - t)[None, :] + xv * t[None, :]
+    # (n_lines, n_ys) sample grid in float32; gathers from the flattened map (bilinear along x)
+    xg = xb.astype(np.float32)[:, None] * (1.0 - t).astype(np.float32)[None, :] + np.float32(xv) * t.astype(np.float32)[None, :]
     inside = (xg >= 0.0) & (xg <= ww - 1.0)
-    xc = np.clip(xg, 0.0, ww - 1.0)
-    x0 = np.floor(xc).astype(np.int64)
-    fx = (xc - x0).astype(np.float32)
-    x1 = np.minimum(x0 + 1, ww - 1)
-    yi = ys.astype(np.int64)[None, :]
-    val = strength[yi, x0] * (1.0 - fx) + strength[yi, x1] * fx
+    np.clip(xg, 0.0, ww - 1.001, out=xg)
+    x0 = xg.astype(np.int32)
+    fx = xg - x0
+    flat = (ys.astype(np.int32) * ww)[None, :] + x0
+    sflat = strength.ravel()
+    left = sflat[flat]
+    val = left + (sflat[flat + 1] - left) * fx if ww > 1 else left
     nvis = inside.sum(axis=1)
     score = np.where(nvis * 2.0 >= cfg.min_length_frac * hw, (val * inside).sum(axis=1) / np.maximum(nvis, 1), 0.0)
     score = np.convolve(score, [0.25, 0.5, 0.25], mode="same")

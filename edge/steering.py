@@ -1,7 +1,8 @@
 """Rows -> tracked row, heading error, lateral offset and a yaw-rate command.
 
 Tracked target (``SteeringConfig.track``)
-    ``centre_row``: the row whose bottom end (``Row.x_bottom``) is nearest the image centre.
+    ``centre_row``: the row whose bottom end (``Row.x_bottom``) is nearest the image centre on
+    the first frame, then the row nearest the previous target (the robot keeps its row).
     ``centre_lane``: the lane between the nearest row left of the centre and the nearest row
     right of it (their midline); with only one side seen it falls back to ``centre_row``.
 
@@ -22,8 +23,10 @@ Controller (ROS convention: + yaw rate = turn left)
                                  - k_lateral_image * lateral_offset_px / (width / 2)``
     (the image errors have the opposite sign to the ground ones), clipped to ``±max_yaw_rate``.
     Both errors are smoothed by an EMA (weight ``smoothing`` on the previous value) that is
-    reset when no rows are seen and when the target jumps by more than
-    ``reset_jump_frac`` of the image width (e.g. the nearest row switches).
+    reset when no rows are seen and when the target switches rows.  A target jump of more than
+    ``reset_jump_frac`` of the image width (the tracked row missed in one frame, a neighbour
+    taken for it) must persist ``switch_after_frames`` frames before the target switches; until
+    then the last estimate is held with status ``degraded``.
 
 Safety
     No rows -> status ``no_rows``, yaw rate 0 at once (never delayed by smoothing); once no
@@ -91,16 +94,23 @@ class SteeringEstimator:
         self._ema: dict[str, float] | None = None
         self._last_rows_ns: int | None = None
         self._last_target_x: float | None = None
+        self._last_est: SteeringEstimate | None = None
+        self._jumps = 0
 
     def reset(self) -> None:
         self._ema = None
         self._last_target_x = None
+        self._last_est = None
+        self._jumps = 0
 
     # -- target selection -------------------------------------------------------------------
     def _select(self, rows: list[Row], width: int) -> tuple[str, list[Row], str]:
         cx = (width - 1) / 2.0
         nearest = min(rows, key=lambda r: abs(r.x_bottom - cx))
         if self.cfg.track == "centre_row":
+            if self._last_target_x is not None:  # keep the row being followed
+                last = self._last_target_x
+                return "row", [min(rows, key=lambda r: abs(r.x_bottom - last))], ""
             return "row", [nearest], ""
         left = [r for r in rows if r.x_bottom <= cx]
         right = [r for r in rows if r.x_bottom > cx]
@@ -162,7 +172,14 @@ class SteeringEstimator:
         x_bottom = float(np.mean([r.x_bottom for r in targets]))
         offset_px = x_bottom - (w - 1) / 2.0
         if self._last_target_x is not None and abs(x_bottom - self._last_target_x) > cfg.reset_jump_frac * w:
+            self._jumps += 1
+            if self._jumps < cfg.switch_after_frames and self._last_est is not None:
+                held = self._last_est
+                return dataclasses.replace(
+                    held, status="degraded", confidence=0.5 * held.confidence, rows_seen=len(rows), stamp_ns=stamp_ns,
+                    reason=f"tracked row not seen ({self._jumps} frame(s)); holding the last estimate")
             self._ema = None  # the target switched rows: do not blend two different rows
+        self._jumps = 0
         self._last_target_x = x_bottom
 
         ground = None
@@ -201,13 +218,14 @@ class SteeringEstimator:
             status = "tracking"
         if ground is None and intrinsics is not None:
             reason = "; ".join(x for x in (reason, "rows not projectable to the ground; image errors only") if x)
-        return SteeringEstimate(
+        self._last_est = SteeringEstimate(
             status=status, reason=reason, confidence=conf,
             heading_error_deg=sm["deg"], lateral_offset_px=sm["px"],
             heading_error_rad=sm.get("rad"), lateral_offset_m=sm.get("m"),
             yaw_rate=yaw, tracked=kind, rows_seen=len(rows), stop=False,
             linear_speed=cfg.speed_m_s, stamp_ns=stamp_ns, target_x_bottom=x_bottom,
         )
+        return self._last_est
 
     def _no_rows(self, stamp_ns: int) -> SteeringEstimate:
         self.reset()
