@@ -45,7 +45,7 @@ def _parent_run(ckpt: Path) -> list[str]:
            f"From scratch: loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
            f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
            f"{len(log)} epochs (resumes: {args.get('resumes', [])}); `{ckpt.name}` is epoch {best['epoch']} "
-           f"(val IoU {best['val_iou']:.3f}).", "",
+           f"(val IoU {best['val_iou']:.3f})." + (f" Run note: {args['note']}." if args.get("note") else ""), "",
            "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
     for r in log:
         out.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
@@ -97,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
            f"on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} (val IoU {best['val_iou']:.3f} at threshold "
            f"{best['val_threshold']}). Resumed runs: {args.get('resumes', [])} (the cosine schedule follows the "
            f"final epoch count from the resume on)."
-           + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else ""), "",
+           + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else "")
+           + (f" Run note: {args['note']}." if args.get("note") else ""), "",
            "Augmentation (`export/data.py: AugmentSpec`): random crops (35-100 % of the area, biased to the lower "
            "image) with aspect changes (w/h 0.45-1.4, so 512x512 tiles of 16:9 frames look like training data), "
            "rotation +-8 deg, horizontal flips, hue (+-16 deg always, +-80 deg for 15 %), saturation, brightness, "

@@ -15,3 +15,16 @@ done
 edge-eval fixtures --out runs/eval-fixtures --no-progress > runs/eval-fixtures.txt
 edge-bench --replay fixtures/ --frames 200 --json runs/bench-fixtures.json --compare paper --no-progress > runs/bench-fixtures.txt
 python -m edge.rows --bench > runs/bench-rows.txt
+# evidence beside the tables (README "Accuracy"): training images, the first run's model, no vanishing point
+edge-eval ../shared/crdld/train --limit 200 --mode tiles --no-baseline --out runs/eval-train200 --no-progress > runs/eval-train200.txt
+mkdir -p /tmp/old && git show 009c75f:edge/models/croprow_unet_int8.onnx > /tmp/old/croprow_unet_int8.onnx   # the first run's model
+git show 009c75f:edge/models/model_card.json > /tmp/old/model_card.json
+edge-eval ../shared/crdld/val --model /tmp/old/croprow_unet_int8.onnx --mode tiles --no-baseline --out runs/eval-val-edge16 --no-progress > runs/eval-val-edge16.txt
+edge-eval ../shared/crdld/val --model /tmp/old/croprow_unet_int8.onnx --transform grey --mode tiles --no-baseline --out runs/eval-val-grey-edge16 --no-progress > runs/eval-val-grey-edge16.txt
+CROPROW__ROWS__VANISHING_POINT=false edge-eval ../shared/crdld/val --mode tiles --no-baseline --out runs/eval-val-novp --no-progress > runs/eval-val-novp.txt
+runs/ablation/run.sh
+runs/sim/run_all.sh
+python -m export.model_card --models edge/models --run runs/edge16g --eval runs/eval-val/metrics.json \
+  --eval-extra "val, greyscale=runs/eval-val-grey/metrics.json" --eval-extra "val, hue +30 deg=runs/eval-val-hue+30/metrics.json" \
+  --eval-extra "val, fp32 model=runs/eval-val-fp32/metrics.json" --eval-extra "rendered fixtures=runs/eval-fixtures/metrics.json" \
+  --commands runs/finalize.sh
