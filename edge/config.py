@@ -140,7 +140,7 @@ class SteeringConfig(_Strict):
     min_confidence: float = Field(0.35, ge=0, le=1, description="below this the status is degraded")
     stop_after_s: float = Field(0.5, ge=0, description="no rows for this long -> stop command")
     reset_jump_frac: float = Field(0.15, gt=0, le=1, description="target jump (share of image width) that counts as a row switch")
-    switch_after_frames: int = Field(3, ge=1, description="a row switch must persist this many frames; until then the last estimate is held (status degraded)")
+    switch_after_s: float = Field(0.5, ge=0, description="a row switch must persist this long, s; until then the last estimate is held (status degraded)")
     mount: CameraMount = CameraMount()
 
 

@@ -1,8 +1,7 @@
 """Rows -> tracked row, heading error, lateral offset and a yaw-rate command.
 
 Tracked target (``SteeringConfig.track``)
-    ``centre_row``: the row whose bottom end (``Row.x_bottom``) is nearest the image centre on
-    the first frame, then the row nearest the previous target (the robot keeps its row).
+    ``centre_row``: the row whose bottom end (``Row.x_bottom``) is nearest the image centre.
     ``centre_lane``: the lane between the nearest row left of the centre and the nearest row
     right of it (their midline); with only one side seen it falls back to ``centre_row``.
 
@@ -24,9 +23,10 @@ Controller (ROS convention: + yaw rate = turn left)
     (the image errors have the opposite sign to the ground ones), clipped to ``±max_yaw_rate``.
     Both errors are smoothed by an EMA (weight ``smoothing`` on the previous value) that is
     reset when no rows are seen and when the target switches rows.  A target jump of more than
-    ``reset_jump_frac`` of the image width (the tracked row missed in one frame, a neighbour
-    taken for it) must persist ``switch_after_frames`` frames before the target switches; until
-    then the last estimate is held with status ``degraded``.
+    ``reset_jump_frac`` of the image width (the tracked row missed in a plant gap, a neighbour
+    nearest the centre instead) must persist ``switch_after_s`` before the target switches;
+    until then the last estimate is held with status ``degraded`` (a robot on its row does not
+    turn towards the next one because its own row went unseen for a moment).
 
 Safety
     No rows -> status ``no_rows``, yaw rate 0 at once (never delayed by smoothing); once no
@@ -95,22 +95,19 @@ class SteeringEstimator:
         self._last_rows_ns: int | None = None
         self._last_target_x: float | None = None
         self._last_est: SteeringEstimate | None = None
-        self._jumps = 0
+        self._jump_since_ns: int | None = None
 
     def reset(self) -> None:
         self._ema = None
         self._last_target_x = None
         self._last_est = None
-        self._jumps = 0
+        self._jump_since_ns = None
 
     # -- target selection -------------------------------------------------------------------
     def _select(self, rows: list[Row], width: int) -> tuple[str, list[Row], str]:
         cx = (width - 1) / 2.0
         nearest = min(rows, key=lambda r: abs(r.x_bottom - cx))
         if self.cfg.track == "centre_row":
-            if self._last_target_x is not None:  # keep the row being followed
-                last = self._last_target_x
-                return "row", [min(rows, key=lambda r: abs(r.x_bottom - last))], ""
             return "row", [nearest], ""
         left = [r for r in rows if r.x_bottom <= cx]
         right = [r for r in rows if r.x_bottom > cx]
@@ -172,14 +169,16 @@ class SteeringEstimator:
         x_bottom = float(np.mean([r.x_bottom for r in targets]))
         offset_px = x_bottom - (w - 1) / 2.0
         if self._last_target_x is not None and abs(x_bottom - self._last_target_x) > cfg.reset_jump_frac * w:
-            self._jumps += 1
-            if self._jumps < cfg.switch_after_frames and self._last_est is not None:
+            if self._jump_since_ns is None:
+                self._jump_since_ns = stamp_ns
+            held_s = (stamp_ns - self._jump_since_ns) / 1e9
+            if held_s < cfg.switch_after_s and self._last_est is not None:
                 held = self._last_est
                 return dataclasses.replace(
                     held, status="degraded", confidence=0.5 * held.confidence, rows_seen=len(rows), stamp_ns=stamp_ns,
-                    reason=f"tracked row not seen ({self._jumps} frame(s)); holding the last estimate")
+                    reason=f"tracked row not seen for {held_s:.2f} s; holding the last estimate")
             self._ema = None  # the target switched rows: do not blend two different rows
-        self._jumps = 0
+        self._jump_since_ns = None
         self._last_target_x = x_bottom
 
         ground = None

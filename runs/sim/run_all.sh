@@ -11,4 +11,4 @@ run() {
   head -1 runs/sim/$name.out
 }
 export -f run
-printf '%s\n' "0 1" "30 1" "0 2" "30 2" "0 3" "30 3" "0 4" "30 4" "0 5" "30 5" | xargs -P 2 -L 1 bash -c 'run $0 $1'
+printf '%s\n' "30 4" "0 1" "30 1" "0 2" "30 2" "0 3" "30 3" "0 4" "0 5" "30 5" | xargs -P 2 -L 1 bash -c 'run $0 $1'
