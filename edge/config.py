@@ -139,8 +139,7 @@ class SteeringConfig(_Strict):
     smoothing: float = Field(0.5, ge=0, lt=1, description="exponential smoothing weight on the previous estimate")
     min_confidence: float = Field(0.35, ge=0, le=1, description="below this the status is degraded")
     stop_after_s: float = Field(0.5, ge=0, description="no rows for this long -> stop command")
-    reset_jump_frac: float = Field(0.15, gt=0, le=1, description="target jump (share of image width) that counts as a row switch")
-    switch_after_s: float = Field(0.5, ge=0, description="a row switch must persist this long, s; until then the last estimate is held (status degraded)")
+    reset_jump_frac: float = Field(0.15, gt=0, le=1, description="target jump (share of image width) that resets the smoothing")
     mount: CameraMount = CameraMount()
 
 

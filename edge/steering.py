@@ -22,11 +22,8 @@ Controller (ROS convention: + yaw rate = turn left)
                                  - k_lateral_image * lateral_offset_px / (width / 2)``
     (the image errors have the opposite sign to the ground ones), clipped to ``±max_yaw_rate``.
     Both errors are smoothed by an EMA (weight ``smoothing`` on the previous value) that is
-    reset when no rows are seen and when the target switches rows.  A target jump of more than
-    ``reset_jump_frac`` of the image width (the tracked row missed in a plant gap, a neighbour
-    nearest the centre instead) must persist ``switch_after_s`` before the target switches;
-    until then the last estimate is held with status ``degraded`` (a robot on its row does not
-    turn towards the next one because its own row went unseen for a moment).
+    reset when no rows are seen and when the target jumps by more than
+    ``reset_jump_frac`` of the image width (e.g. the nearest row switches).
 
 Safety
     No rows -> status ``no_rows``, yaw rate 0 at once (never delayed by smoothing); once no
@@ -94,14 +91,10 @@ class SteeringEstimator:
         self._ema: dict[str, float] | None = None
         self._last_rows_ns: int | None = None
         self._last_target_x: float | None = None
-        self._last_est: SteeringEstimate | None = None
-        self._jump_since_ns: int | None = None
 
     def reset(self) -> None:
         self._ema = None
         self._last_target_x = None
-        self._last_est = None
-        self._jump_since_ns = None
 
     # -- target selection -------------------------------------------------------------------
     def _select(self, rows: list[Row], width: int) -> tuple[str, list[Row], str]:
@@ -169,16 +162,7 @@ class SteeringEstimator:
         x_bottom = float(np.mean([r.x_bottom for r in targets]))
         offset_px = x_bottom - (w - 1) / 2.0
         if self._last_target_x is not None and abs(x_bottom - self._last_target_x) > cfg.reset_jump_frac * w:
-            if self._jump_since_ns is None:
-                self._jump_since_ns = stamp_ns
-            held_s = (stamp_ns - self._jump_since_ns) / 1e9
-            if held_s < cfg.switch_after_s and self._last_est is not None:
-                held = self._last_est
-                return dataclasses.replace(
-                    held, status="degraded", confidence=0.5 * held.confidence, rows_seen=len(rows), stamp_ns=stamp_ns,
-                    reason=f"tracked row not seen for {held_s:.2f} s; holding the last estimate")
             self._ema = None  # the target switched rows: do not blend two different rows
-        self._jump_since_ns = None
         self._last_target_x = x_bottom
 
         ground = None
@@ -217,14 +201,13 @@ class SteeringEstimator:
             status = "tracking"
         if ground is None and intrinsics is not None:
             reason = "; ".join(x for x in (reason, "rows not projectable to the ground; image errors only") if x)
-        self._last_est = SteeringEstimate(
+        return SteeringEstimate(
             status=status, reason=reason, confidence=conf,
             heading_error_deg=sm["deg"], lateral_offset_px=sm["px"],
             heading_error_rad=sm.get("rad"), lateral_offset_m=sm.get("m"),
             yaw_rate=yaw, tracked=kind, rows_seen=len(rows), stop=False,
             linear_speed=cfg.speed_m_s, stamp_ns=stamp_ns, target_x_bottom=x_bottom,
         )
-        return self._last_est
 
     def _no_rows(self, stamp_ns: int) -> SteeringEstimate:
         self.reset()

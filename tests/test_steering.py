@@ -110,21 +110,11 @@ def test_ema_smooths_and_no_rows_resets_immediately():
     assert c.heading_error_rad == pytest.approx(math.radians(6.0), abs=2e-3)      # fresh, not blended
 
 
-def test_row_switch_must_persist_then_resets_smoothing():
-    """While the tracked row goes unseen and a neighbour is nearest the centre (a plant gap), the
-    robot does not turn towards the neighbour: the last estimate is held for ``switch_after_s``;
-    a switch that persists that long is taken, unsmoothed."""
-    s = SteeringEstimator(SteeringConfig(smoothing=0.8, mount=MOUNT, switch_after_s=0.5))
-    first = s.update([ground_row(0.3, 0.0)], (W, H), INTR, 0)
-    for k in (1, 5, 14):   # 1/30 .. 14/30 s after the jump began
-        e = s.update([ground_row(-0.3, 0.0)], (W, H), INTR, k * S // 30)
-        assert e.status == "degraded" and "holding" in e.reason and e.stamp_ns == k * S // 30
-        assert e.lateral_offset_m == pytest.approx(first.lateral_offset_m) and e.yaw_rate == first.yaw_rate
-    back = s.update([ground_row(0.29, 0.0)], (W, H), INTR, 15 * S // 30)   # the row is seen again
-    assert back.status == "tracking" and back.lateral_offset_m == pytest.approx(0.3, abs=0.01)
-    s.update([ground_row(-0.3, 0.0)], (W, H), INTR, 16 * S // 30)
-    e = s.update([ground_row(-0.3, 0.0)], (W, H), INTR, 32 * S // 30)     # persisted 0.53 s: switched
-    assert e.status == "tracking" and e.lateral_offset_m == pytest.approx(-0.3, abs=5e-3)
+def test_target_jump_resets_smoothing():
+    s = SteeringEstimator(SteeringConfig(smoothing=0.8, mount=MOUNT))
+    s.update([ground_row(0.3, 0.0)], (W, H), INTR, 0)
+    e = s.update([ground_row(-0.3, 0.0)], (W, H), INTR, S // 30)   # the nearest row switched sides
+    assert e.lateral_offset_m == pytest.approx(-0.3, abs=5e-3)
 
 
 def test_stop_after_no_rows_for_stop_after_s():
