@@ -49,8 +49,8 @@ working height (``RowsConfig.work_height``) and is scaled back:
 7. each row is extended to the image border at both ends (the CRDLD labelling convention draws rows
    continuously across plant gaps out to the border); ``confidence`` is its support share;
 8. [departure] vanishing point (``vanishing_point``, on by default): straight rows on flat ground
-   meet at one image point.  When at least 3 straight rows (and no curved one) pass near a common
-   point above the image's upper part, holding ``vp_min_inlier_share`` of the support, the fan of
+   meet at one image point.  When at least 3 straight rows pass near a common point above the
+   image's upper part, holding ``vp_min_inlier_share`` of the support, the fan of
    lines through that point is searched instead: each line is scored by the mean mask strength along
    it below ``fan_top_frac`` of the height, and its peaks are the rows (then refitted to their own
    centre points in a narrow band).  A weak row that the Hough stage missed is found, and a line
