@@ -115,7 +115,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--val-limit", type=int, default=None, help="use only the first N val images (quick ablations)")
     ap.add_argument("--steps-per-epoch", type=int, default=None, help="cap optimiser steps per epoch (smoke runs)")
     ap.add_argument("--init", type=Path, default=None,
-                    help="start from this checkpoint's weights (fine-tuning; fresh optimiser and schedule)")
+                    help="start from this checkpoint's weights (fine-tuning; fresh optimiser and schedule; ignored when --out holds last.pt, which resumes)")
     ap.add_argument("--grey", type=float, default=AugmentSpec.grey,
                     help="probability of a greyscale training view (robustness to other cameras)")
     ap.add_argument("--no-progress", action="store_true")
