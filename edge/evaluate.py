@@ -36,6 +36,7 @@ from edge.rows import Row, extract_rows
 from edge.source import IMAGE_EXTENSIONS, Frame, natural_key
 
 log = logging.getLogger("edge.eval")
+_LABEL_EXTS = tuple(sorted(IMAGE_EXTENSIONS))  # label suffixes tried after the image's own
 
 #: columns of the printed tables: (key in the aggregate, header, format)
 COLUMNS = [
@@ -58,7 +59,7 @@ def list_labelled(data_dir: Path) -> list[tuple[Path, Path | None]]:
         raise FileNotFoundError(f"{data_dir}: no image/ folder")
     out = []
     for p in sorted((p for p in img_dir.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS), key=lambda p: natural_key(p.name)):
-        lab = next((lab_dir / (p.stem + e) for e in (p.suffix, *sorted(IMAGE_EXTENSIONS)) if (lab_dir / (p.stem + e)).is_file()), None)
+        lab = next((lab_dir / (p.stem + e) for e in (p.suffix, *_LABEL_EXTS) if (lab_dir / (p.stem + e)).is_file()), None)
         out.append((p, lab))
     return out
 

@@ -744,24 +744,8 @@ def _fan_rows(strength: np.ndarray, near_mask: np.ndarray, vp: tuple[float, floa
             kept_ref.append(xr)
             lines.append((x_b, (xv - x_b) / depth))    # x at the bottom, dx per px up
     y_end = max(0.0, yv + 0.05 * hw)
-    # the fan finds the rows; each is then fitted to the centre points in its own narrow band, so that
-    # rows that do not meet exactly at one point (a lens, a slope) keep their own line
     if lines and px.size:
-        xl = np.array([lb + sl * (hw - 1.0 - py[None, :]) for lb, sl in lines]).reshape(len(lines), -1)
-        d = np.abs(px[None, :] - xl)
-        owner = np.argmin(d, axis=0)
-        band = max(1.5, cfg.fit_tol_frac * hw)
-        up = hw - 1.0 - py
-        for k in range(len(lines)):
-            a1, b1 = lines[k]
-            for _ in range(3):  # band around the current line: converges onto the row's own line
-                sel = (owner == k) & (np.abs(px - (a1 + b1 * up)) <= band)
-                if sel.sum() < 8 or np.ptp(py[sel]) < cfg.min_length_frac * hw:
-                    break
-                b1, a1 = (float(c) for c in np.polyfit(up[sel], px[sel], 1))
-            else:
-                if abs(a1 - lines[k][0]) <= 2 * band and abs(b1 - lines[k][1]) * hw <= 2 * band:
-                    lines[k] = (a1, b1)
+        lines = _refit_to_centres(lines, px, py, cfg, hw)
     # fitted rows above the fan's band: kept as they are when they meet the vanishing point
     for r in fitted:
         a, b = _line_ab(r)
@@ -774,27 +758,56 @@ def _fan_rows(strength: np.ndarray, near_mask: np.ndarray, vp: tuple[float, floa
         if any(abs((lb + sl * (hw - 1.0 - ym)) - (a + b * ym)) < sep for lb, sl in lines):
             continue
         lines.append((a + b * (hw - 1.0), -b))
-    rows = []
-    for x_b, slope in lines:
-        # visible span: y in [y_end, hw - 1] where 0 <= x(y) <= ww - 1, x(y) = x_b + slope (hw - 1 - y)
-        y_lo, y_hi = y_end, hw - 1.0
-        if abs(slope) > 1e-12:
-            ya, yb = hw - 1.0 - (0.0 - x_b) / slope, hw - 1.0 - (ww - 1.0 - x_b) / slope
-            y_lo, y_hi = max(y_lo, min(ya, yb)), min(y_hi, max(ya, yb))
-        elif not 0.0 <= x_b <= ww - 1.0:
-            continue
-        if y_hi - y_lo < 1.0:
-            continue
-        span_y = np.array([y_hi, y_lo])
-        span_x = x_b + slope * (hw - 1.0 - span_y)
-        si, sj, visible = _samples(span_y, span_x, hw, ww)
-        covered = float(np.count_nonzero(near_mask[si, sj])) if si.size else 0.0
-        if covered < cfg.min_length_frac * hw or covered < cfg.min_support * visible:
-            continue  # the same evidence a fitted row needs (_make_rows)
-        rows.append(Row(points=np.stack([span_x, span_y], axis=1).astype(np.float32),
-                        angle_deg=float(math.degrees(math.atan(slope))), x_bottom=x_b,
-                        confidence=float(min(1.0, covered / max(visible, 1.0))), curved=False, support_px=covered))
-    return rows
+    rows = [_line_row(x_b, slope, y_end, near_mask, cfg, hw, ww) for x_b, slope in lines]
+    return [r for r in rows if r is not None]
+
+
+def _refit_to_centres(lines: list[tuple[float, float]], px: np.ndarray, py: np.ndarray, cfg: RowsConfig,
+                      hw: int) -> list[tuple[float, float]]:
+    """Each fan line (x at the bottom, dx per px up) refitted to the centre points in a
+    ``fit_tol_frac`` band around it, three rounds with the band following the fit, so that rows that
+    do not meet exactly at one point (a lens, a slope) keep their own line; a refit that moves a line
+    by more than twice the band, or lacks points, keeps the fan line."""
+    xl = np.array([lb + sl * (hw - 1.0 - py[None, :]) for lb, sl in lines]).reshape(len(lines), -1)
+    owner = np.argmin(np.abs(px[None, :] - xl), axis=0)
+    band = max(1.5, cfg.fit_tol_frac * hw)
+    up = hw - 1.0 - py
+    out = list(lines)
+    for k, (a0, b0) in enumerate(lines):
+        a1, b1 = a0, b0
+        for _ in range(3):
+            sel = (owner == k) & (np.abs(px - (a1 + b1 * up)) <= band)
+            if sel.sum() < 8 or np.ptp(py[sel]) < cfg.min_length_frac * hw:
+                break
+            b1, a1 = (float(c) for c in np.polyfit(up[sel], px[sel], 1))
+        else:
+            if abs(a1 - a0) <= 2 * band and abs(b1 - b0) * hw <= 2 * band:
+                out[k] = (a1, b1)
+    return out
+
+
+def _line_row(x_b: float, slope: float, y_end: float, near_mask: np.ndarray, cfg: RowsConfig,
+              hw: int, ww: int) -> Row | None:
+    """The Row of the line x(y) = x_b + slope (hw - 1 - y), working px, from its near border up to
+    y_end or its far border; None when it is not visible or lacks the support a fitted row needs
+    (``_make_rows``)."""
+    y_lo, y_hi = y_end, hw - 1.0
+    if abs(slope) > 1e-12:
+        ya, yb = hw - 1.0 - (0.0 - x_b) / slope, hw - 1.0 - (ww - 1.0 - x_b) / slope
+        y_lo, y_hi = max(y_lo, min(ya, yb)), min(y_hi, max(ya, yb))
+    elif not 0.0 <= x_b <= ww - 1.0:
+        return None
+    if y_hi - y_lo < 1.0:
+        return None
+    span_y = np.array([y_hi, y_lo])
+    span_x = x_b + slope * (hw - 1.0 - span_y)
+    si, sj, visible = _samples(span_y, span_x, hw, ww)
+    covered = float(np.count_nonzero(near_mask[si, sj])) if si.size else 0.0
+    if covered < cfg.min_length_frac * hw or covered < cfg.min_support * visible:
+        return None
+    return Row(points=np.stack([span_x, span_y], axis=1).astype(np.float32),
+               angle_deg=float(math.degrees(math.atan(slope))), x_bottom=x_b,
+               confidence=float(min(1.0, covered / max(visible, 1.0))), curved=False, support_px=covered)
 
 
 # ----------------------------------------------------------------------------------------------------
