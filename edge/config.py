@@ -140,6 +140,9 @@ class SteeringConfig(_Strict):
     min_confidence: float = Field(0.35, ge=0, le=1, description="below this the status is degraded")
     stop_after_s: float = Field(0.5, ge=0, description="no rows for this long -> stop command")
     reset_jump_frac: float = Field(0.15, gt=0, le=1, description="target jump (share of image width) that resets the smoothing")
+    follow_own_row: bool = Field(True, description="centre_row: keep the row being followed; when it goes unseen, infer it from a neighbour at the measured row spacing")
+    row_match_frac: float = Field(0.3, gt=0, lt=0.5, description="own-row tracking: a row within this share of the row spacing of the expected position is that row")
+    infer_max_s: float = Field(3.0, ge=0, description="own-row tracking: the longest the own row is inferred from neighbours before the nearest row is taken again, s")
     mount: CameraMount = CameraMount()
 
 

@@ -1,9 +1,19 @@
 """Rows -> tracked row, heading error, lateral offset and a yaw-rate command.
 
 Tracked target (``SteeringConfig.track``)
-    ``centre_row``: the row whose bottom end (``Row.x_bottom``) is nearest the image centre.
+    ``centre_row``: the row whose bottom end (``Row.x_bottom``) is nearest the image centre is
+    taken; then, with ``follow_own_row``, that row is kept from frame to frame. Each row has a
+    cross position: its ground lateral offset (m) with a ground model, else its ``x_bottom`` (px;
+    along one image row, equally spaced parallel ground rows are equally spaced pixels). The row
+    spacing is measured from adjacent rows (running median). A row within ``row_match_frac`` of a
+    spacing from the own row's last position is the own row. When none is (a gap in the row, a
+    missed detection) but a row sits 1 or 2 spacings away, the own row is inferred from it: on
+    the ground, the parallel line that many spacings across; image only, that many spacings
+    along the bottom at the own row's last angle. The estimate is then ``degraded`` with a
+    reason. After ``infer_max_s`` of inference, or with no row where the own row or a neighbour
+    should be, the nearest row is taken again.
     ``centre_lane``: the lane between the nearest row left of the centre and the nearest row
-    right of it (their midline); with only one side seen it falls back to ``centre_row``.
+    right of it (their midline); with only one side seen it falls back to the nearest row.
 
 Errors
     Image: ``heading_error_deg`` is the target's angle from vertical, degrees, + = its far
@@ -44,6 +54,7 @@ import numpy as np
 from edge.config import SteeringConfig
 
 if TYPE_CHECKING:
+    from edge.config import CameraMount
     from edge.rows import Row
     from edge.source import Intrinsics
 
@@ -83,6 +94,51 @@ def _near_points(row: Row, height: int, n: int = 12) -> np.ndarray:
     return np.stack([np.asarray(row.x_at(ys), np.float64), ys], axis=1)
 
 
+def _intrinsics_at(intr: Intrinsics, w: int, h: int) -> Intrinsics:
+    """The intrinsics rescaled to a (w, h) image (pixel-centre convention)."""
+    if (intr.width, intr.height) == (w, h):
+        return intr
+    sx, sy = w / intr.width, h / intr.height
+    return type(intr)(width=w, height=h, fx=intr.fx * sx, fy=intr.fy * sy,
+                      cx=(intr.cx + 0.5) * sx - 0.5, cy=(intr.cy + 0.5) * sy - 0.5)
+
+
+def _row_from_points(pts: np.ndarray, like: Row, height: int) -> Row | None:
+    """A Row through image points (K, 2) px, ordered near -> far; None with fewer than 2 usable points."""
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) < 2 or float(np.ptp(pts[:, 1])) < 1.0:
+        return None
+    pts = pts[np.argsort(-pts[:, 1], kind="stable")]
+    b = float(np.polyfit(pts[:, 1], pts[:, 0], 1)[0])  # dx/dy; far end right <=> b < 0
+    r = dataclasses.replace(like, points=pts.astype(np.float32), angle_deg=math.degrees(math.atan(-b)),
+                            x_bottom=0.0, support_px=0.0)
+    return dataclasses.replace(r, x_bottom=float(r.x_at(height - 1.0)))
+
+
+def parallel_row(row: Row, offset_m: float, intr: Intrinsics, mount: CameraMount, height: int,
+                 max_range_m: float = 15.0) -> Row | None:
+    """The image of the ground curve parallel to ``row`` at ``offset_m`` metres to its left (+) or right (-).
+
+    The row's points (and its extension to the image bottom) are projected to the ground (robot
+    frame, flat ground), moved ``offset_m`` along the left normal of the row's local direction,
+    and projected back. Points beyond ``max_range_m`` or above the horizon are dropped. Returns
+    None when fewer than two points remain.
+    """
+    from edge import camera
+
+    pts = row.points.astype(np.float64)
+    if pts[0, 1] < height - 1.0:  # extend to the image bottom, where the steering looks
+        pts = np.vstack([[float(row.x_at(height - 1.0)), height - 1.0], pts])
+    g = camera.pixel_to_ground(pts, intr, mount)
+    g = g[np.isfinite(g).all(axis=1) & (g[:, 0] > 0) & (g[:, 0] <= max_range_m)]
+    if len(g) < 2:
+        return None
+    t = np.gradient(g, axis=0)
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    shifted = g + offset_m * np.stack([-t[:, 1], t[:, 0]], axis=1)  # left normal of the direction
+    return _row_from_points(camera.ground_to_pixel(shifted, intr, mount), row, height)
+
+
 class SteeringEstimator:
     """Stateful rows -> SteeringEstimate (EMA smoothing, stop timer). One per camera stream."""
 
@@ -91,50 +147,139 @@ class SteeringEstimator:
         self._ema: dict[str, float] | None = None
         self._last_rows_ns: int | None = None
         self._last_target_x: float | None = None
+        self._unit: str | None = None              # 'm' (ground) or 'px' (image) cross positions
+        self._own: float | None = None             # the own row's last cross position, + = right
+        self._own_angle: float | None = None       # its last image angle, deg
+        self._spacing: float | None = None         # row spacing in that unit
+        self._spacing_misses = 0
+        self._inferred_since: int | None = None    # stamp_ns of the first frame inferring the own row
 
     def reset(self) -> None:
+        """Forget everything learnt from earlier frames (a new stream or an unrelated image)."""
+        self._forget_target()
+        self._unit = self._spacing = None
+        self._spacing_misses = 0
+
+    def _forget_target(self) -> None:
         self._ema = None
         self._last_target_x = None
+        self._own = self._own_angle = None
+        self._inferred_since = None
 
     # -- target selection -------------------------------------------------------------------
-    def _select(self, rows: list[Row], width: int) -> tuple[str, list[Row], str]:
+    def _select(self, rows: list[Row], pos: np.ndarray, unit: str, width: int, height: int,
+                intr: Intrinsics | None, stamp_ns: int) -> tuple[str, list[Row], str, bool]:
+        """(kind, target rows, reason, inferred) for this frame; updates the own-row state."""
+        cfg = self.cfg
         cx = (width - 1) / 2.0
-        nearest = min(rows, key=lambda r: abs(r.x_bottom - cx))
-        if self.cfg.track == "centre_row":
-            return "row", [nearest], ""
-        left = [r for r in rows if r.x_bottom <= cx]
-        right = [r for r in rows if r.x_bottom > cx]
-        if left and right:
-            return "lane", [max(left, key=lambda r: r.x_bottom), min(right, key=lambda r: r.x_bottom)], ""
-        side = "right" if left else "left"
-        return "row", [nearest], f"no row on the {side} of the lane; tracking the nearest row"
+        if cfg.track == "centre_lane":
+            left = [r for r in rows if r.x_bottom <= cx]
+            right = [r for r in rows if r.x_bottom > cx]
+            if left and right:
+                return "lane", [max(left, key=lambda r: r.x_bottom), min(right, key=lambda r: r.x_bottom)], "", False
+            nearest = min(rows, key=lambda r: abs(r.x_bottom - cx))
+            side = "right" if left else "left"
+            return "row", [nearest], f"no row on the {side} of the lane; tracking the nearest row", False
+        i, k, reason = self._follow(pos, unit, cx, stamp_ns)
+        target = rows[i]
+        if k != 0:
+            try:
+                target = self._inferred_row(rows[i], k * float(self._spacing), unit, height, intr)
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+                target = None
+            if target is None:  # the neighbour does not reach the ground: take the nearest row again
+                self._forget_target()
+                i, k, reason = int(np.argmin(np.abs(pos - (0.0 if unit == "m" else cx)))), 0, "own row lost; following the nearest row"
+                target = rows[i]
+        self._own = float(pos[i] - k * (self._spacing or 0.0))
+        self._own_angle = target.angle_deg
+        if k == 0:
+            self._inferred_since = None
+        elif self._inferred_since is None:
+            self._inferred_since = stamp_ns
+        return "row", [target], reason, k != 0
+
+    def _inferred_row(self, neighbour: Row, offset: float, unit: str, height: int,
+                      intr: Intrinsics | None) -> Row | None:
+        """The unseen own row, ``offset`` (m or px, + = left) from ``neighbour``: the parallel ground
+        curve, or (image only) the line through the shifted bottom point at the own row's last angle."""
+        if unit == "m" and intr is not None:
+            return parallel_row(neighbour, offset, intr, self.cfg.mount, height)
+        x_b = neighbour.x_bottom - offset
+        angle = self._own_angle if self._own_angle is not None else neighbour.angle_deg
+        ys = np.array([height - 1.0, 0.5 * (height - 1.0)])
+        xs = x_b + math.tan(math.radians(angle)) * (ys[0] - ys)  # far end right for angle > 0
+        return _row_from_points(np.stack([xs, ys], axis=1), neighbour, height)
+
+    def _follow(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str]:
+        """(row index i, k, reason): the own row lies k spacings left (+) / right (-) of row i (k = 0: it is row i)."""
+        cfg = self.cfg
+        nearest = int(np.argmin(np.abs(pos - (0.0 if unit == "m" else cx))))
+        self._measure_spacing(pos, unit)
+        if not cfg.follow_own_row or self._own is None or self._spacing is None:
+            return nearest, 0, ""
+        s, pred = self._spacing, self._own
+        tol = cfg.row_match_frac * s
+        d = np.abs(pos - pred)
+        j = int(np.argmin(d))
+        if d[j] <= tol:
+            return j, 0, ""
+        if self._inferred_since is not None and (stamp_ns - self._inferred_since) / 1e9 > cfg.infer_max_s:
+            self._forget_target()
+            return nearest, 0, f"own row unseen for over {cfg.infer_max_s:g} s; following the nearest row"
+        best: tuple[int, int, float] | None = None
+        for k in (1, -1, 2, -2):
+            r = np.abs(pos - (pred + k * s))
+            i = int(np.argmin(r))
+            if r[i] <= tol and (best is None or (abs(k), r[i]) < (abs(best[1]), best[2])):
+                best = (i, k, float(r[i]))
+        if best is None:
+            self._forget_target()
+            return nearest, 0, "own row lost; following the nearest row"
+        i, k, _ = best
+        side = "right" if k > 0 else "left"
+        return i, k, f"own row unseen; inferred from the row {abs(k)} spacing{'s' if abs(k) > 1 else ''} to its {side}"
+
+    def _measure_spacing(self, pos: np.ndarray, unit: str) -> None:
+        """Running row spacing from adjacent cross positions (frames with at least 3 rows seed it)."""
+        if unit != self._unit:
+            self._forget_target()
+            self._unit, self._spacing, self._spacing_misses = unit, None, 0
+        gaps = np.diff(np.sort(pos))
+        gaps = gaps[gaps > 1e-6]
+        s = self._spacing
+        if s is not None:
+            ok = gaps[np.abs(gaps - s) <= self.cfg.row_match_frac * s]
+            if ok.size:
+                self._spacing, self._spacing_misses = 0.9 * s + 0.1 * float(np.median(ok)), 0
+                return
+            self._spacing_misses += 1
+            if self._spacing_misses < 30:
+                return
+        if gaps.size >= 2:
+            self._spacing, self._spacing_misses = float(np.median(gaps)), 0
 
     # -- ground geometry ----------------------------------------------------------------------
-    def _ground(self, targets: list[Row], all_rows: list[Row], image_size: tuple[int, int],
-                intrinsics: Intrinsics) -> tuple[float, float, float] | None:
-        """(heading_rad, lateral_m, agreement 0..1) on the ground, or None if not projectable."""
+    def _fit(self, row: Row, intr: Intrinsics, height: int) -> tuple[float, float] | None:
+        """(heading_rad, lateral_m) of the row's near half on the ground, or None."""
         from edge import camera
 
-        w, h = image_size
-        intr = intrinsics
-        if (intr.width, intr.height) != (w, h):  # intrinsics of another resolution: rescale
-            sx, sy = w / intr.width, h / intr.height
-            intr = type(intr)(width=w, height=h, fx=intr.fx * sx, fy=intr.fy * sy,
-                              cx=(intr.cx + 0.5) * sx - 0.5, cy=(intr.cy + 0.5) * sy - 0.5)
-
-        def fit(row: Row) -> tuple[float, float] | None:
-            try:
-                g = camera.row_to_ground_line(_near_points(row, h), intr, self.cfg.mount)
-            except camera.CameraError:
-                return None
-            return g.heading_rad, g.lateral_offset_m
-
-        fits = [fit(r) for r in targets]
-        if any(f is None for f in fits):
+        try:
+            g = camera.row_to_ground_line(_near_points(row, height), intr, self.cfg.mount)
+        except (camera.CameraError, ValueError, ArithmeticError):
             return None
-        heading = float(np.mean([f[0] for f in fits]))
-        lateral = float(np.mean([f[1] for f in fits]))
-        others = [f for f in (fit(r) for r in all_rows) if f is not None]
+        return g.heading_rad, g.lateral_offset_m
+
+    def _ground(self, targets: list[Row], fits: list[tuple[float, float] | None], intr: Intrinsics,
+                height: int) -> tuple[float, float, float] | None:
+        """(heading_rad, lateral_m, agreement 0..1) of the targets on the ground, or None if not projectable.
+        ``fits``: the ground fits of all rows seen (their heading spread is the agreement)."""
+        tf = [self._fit(r, intr, height) for r in targets]
+        if any(f is None for f in tf):
+            return None
+        heading = float(np.mean([f[0] for f in tf]))
+        lateral = float(np.mean([f[1] for f in tf]))
+        others = [f for f in fits if f is not None]
         agreement = 1.0
         if len(others) >= 2:
             spread = float(np.std([f[0] for f in others]))
@@ -157,7 +302,14 @@ class SteeringEstimator:
         if not rows:
             return self._no_rows(stamp_ns)
         self._last_rows_ns = stamp_ns
-        kind, targets, reason = self._select(rows, w)
+        intr = _intrinsics_at(intrinsics, w, h) if intrinsics is not None else None
+        fits = [self._fit(r, intr, h) for r in rows] if intr is not None else None
+        if fits is not None and any(f is not None for f in fits):  # rows not on the ground cannot be the target
+            cands = [r for r, f in zip(rows, fits, strict=True) if f is not None]
+            pos, unit = -np.array([f[1] for f in fits if f is not None]), "m"  # + = right, as x_bottom
+        else:
+            cands, pos, unit = rows, np.array([r.x_bottom for r in rows]), "px"
+        kind, targets, reason, inferred = self._select(cands, pos, unit, w, h, intr, stamp_ns)
         angle = float(np.mean([r.angle_deg for r in targets]))
         x_bottom = float(np.mean([r.x_bottom for r in targets]))
         offset_px = x_bottom - (w - 1) / 2.0
@@ -165,12 +317,7 @@ class SteeringEstimator:
             self._ema = None  # the target switched rows: do not blend two different rows
         self._last_target_x = x_bottom
 
-        ground = None
-        if intrinsics is not None:
-            try:
-                ground = self._ground(targets, rows, (w, h), intrinsics)
-            except (ValueError, ArithmeticError):
-                ground = None
+        ground = self._ground(targets, fits, intr, h) if intr is not None else None
         agreement = ground[2] if ground is not None else 1.0
         count_factor = min(1.0, 0.6 + 0.2 * len(rows))
         conf = float(np.mean([r.confidence for r in targets])) * count_factor * agreement
@@ -198,7 +345,7 @@ class SteeringEstimator:
             status = "degraded"
             reason = "; ".join(x for x in (reason, f"confidence {conf:.2f} below {cfg.min_confidence:.2f}") if x)
         else:
-            status = "tracking"
+            status = "degraded" if inferred else "tracking"
         if ground is None and intrinsics is not None:
             reason = "; ".join(x for x in (reason, "rows not projectable to the ground; image errors only") if x)
         return SteeringEstimate(
@@ -210,13 +357,15 @@ class SteeringEstimator:
         )
 
     def _no_rows(self, stamp_ns: int) -> SteeringEstimate:
-        self.reset()
+        self._ema, self._last_target_x = None, None  # the own row and spacing survive a short gap
         limit = self.cfg.stop_after_s
         if self._last_rows_ns is None:
             stop, reason = True, "no rows seen since start"
         else:
             gap = (stamp_ns - self._last_rows_ns) / 1e9
             stop = gap >= limit
+            if stop:
+                self._forget_target()
             reason = (f"no rows for {gap:.2f} s (stop after {limit:g} s)" if stop
                       else f"no rows for {gap:.2f} s; holding course, stop after {limit:g} s")
         return SteeringEstimate(

@@ -78,3 +78,41 @@ class ProbabilityHead(nn.Module):
 
 def count_parameters(net: nn.Module) -> int:
     return sum(p.numel() for p in net.parameters())
+
+
+def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec, seed: int = 0) -> dict[str, torch.Tensor]:
+    """Weights of a wider U-Net (``new.base >= old.base``, same levels) that computes exactly what
+    the old one computes: old channels keep their weights, new channels start random with zero
+    weights into every old channel (and into the head), so training grows them from a working net.
+    """
+    if new.levels != old.levels or new.base < old.base:
+        raise ValueError(f"cannot widen {old} to {new}: same levels and a base at least as wide are needed")
+    oc = [old.base * 2**i for i in range(old.levels)]
+    nc = [new.base * 2**i for i in range(new.levels)]
+    torch.manual_seed(seed)
+    state = {k: v.clone() for k, v in UNet(new).state_dict().items()}
+
+    def put(prefix: str, in_idx: list[int], n_out: int) -> None:
+        w_old = old_state[f"{prefix}.weight"]
+        w = state[f"{prefix}.weight"]
+        w[:n_out] = 0.0
+        w[:n_out, in_idx] = w_old
+        if f"{prefix}.bias" in old_state:
+            state[f"{prefix}.bias"][:n_out] = old_state[f"{prefix}.bias"]
+
+    def put_bn(prefix: str, n_out: int) -> None:
+        for name in ("weight", "bias", "running_mean", "running_var"):
+            state[f"{prefix}.{name}"][:n_out] = old_state[f"{prefix}.{name}"]
+
+    def block(prefix: str, in_idx: list[int], o: int) -> None:
+        put(f"{prefix}.0", in_idx, o)
+        put_bn(f"{prefix}.1", o)
+        put(f"{prefix}.3", list(range(o)), o)
+        put_bn(f"{prefix}.4", o)
+
+    for i in range(old.levels):
+        block(f"down.{i}", list(range(3 if i == 0 else oc[i - 1])), oc[i])
+    for j, i in enumerate(reversed(range(old.levels - 1))):  # decoder input: cat(up(level i+1), skip i)
+        block(f"dec.{j}", list(range(oc[i + 1])) + [nc[i + 1] + c for c in range(oc[i])], oc[i])
+    put("head", list(range(oc[0])), 1)
+    return state

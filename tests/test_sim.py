@@ -97,7 +97,7 @@ def test_cli_writes_summary_and_plot(tmp_path, capsys):
 
 def test_model_path_runs_the_real_pipeline(default_model):
     cfg = load_config(overrides={"model": {"path": str(default_model)}})
-    s = simulate(FieldParams(), cfg, SimSettings(distance_m=0.6, speed_m_s=1.0, fps=10.0, width=640, height=360))
+    s = simulate(FieldParams(), cfg, SimSettings(distance_m=1.5, speed_m_s=1.0, fps=10.0, width=640, height=360))
     assert s["mode"] == "model" and s["model"]["sha256"]
     assert s["latency_ms"]["source"] == "measured" and s["latency_ms"]["mean"] > 0
     assert s["frames"] >= 2

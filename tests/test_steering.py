@@ -222,3 +222,108 @@ def test_matches_rendered_ground_truth(field_renderer, heading_deg, lateral_m):
     lane = SteeringEstimator(cfg.model_copy(update={"track": "centre_lane"})).update(truth_rows(truth), size, r.intr, 0)
     assert lane.tracked == "lane"
     assert abs(lane.lateral_offset_m - lateral_m) == pytest.approx(0.25, abs=0.015)   # half the 0.5 m spacing
+
+
+# -- own-row tracking: a gap in the robot's own row must not turn it into the next row --------------
+
+SPACING = 0.5
+FRAME = S // 30
+
+
+def field(own_y: float, heading_deg: float = 0.0, missing: tuple[int, ...] = (), n: int = 2) -> list[Row]:
+    """Rows at own_y + k * SPACING, k = -n..n (k = 0 is the robot's own row), less those in ``missing``."""
+    return [ground_row(own_y + k * SPACING, heading_deg) for k in range(-n, n + 1) if k not in missing]
+
+
+def drive(s: SteeringEstimator, frames: list[list[Row]], t0: int = 0, intr=INTR):
+    return [s.update(rows, (W, H), intr, t0 + i * FRAME) for i, rows in enumerate(frames)]
+
+
+@pytest.mark.parametrize("own_y", [0.05, -0.12])
+def test_gap_in_own_row_is_bridged_by_its_neighbours(own_y):
+    s = est()
+    seen = drive(s, [field(own_y)] * 5)
+    assert all(e.status == "tracking" for e in seen)
+    gap = drive(s, [field(own_y, missing=(0,))] * 10, t0=5 * FRAME)
+    for e in gap:
+        assert e.lateral_offset_m == pytest.approx(own_y, abs=0.01)
+        assert e.heading_error_rad == pytest.approx(0.0, abs=math.radians(0.5))
+        assert e.status == "degraded" and "inferred from the row 1 spacing" in e.reason
+    back = drive(s, [field(own_y)], t0=15 * FRAME)[0]
+    assert back.status == "tracking" and back.reason == ""
+    assert back.lateral_offset_m == pytest.approx(own_y, abs=5e-3)
+
+
+def test_without_follow_own_row_the_nearest_neighbour_is_taken():
+    """The failure the tracking prevents (and the check that the test above can fail)."""
+    s = est(follow_own_row=False)
+    drive(s, [field(0.05)] * 5)
+    e = drive(s, [field(0.05, missing=(0,))], t0=5 * FRAME)[0]
+    assert e.lateral_offset_m == pytest.approx(0.05 - SPACING, abs=0.01)
+
+
+def test_own_row_kept_when_the_robot_drifts_nearer_a_neighbour():
+    s = est()
+    offsets = np.linspace(0.0, 0.32, 17)        # the robot slides right; its row moves to +0.32 m (left)
+    out = drive(s, [field(float(y)) for y in offsets])
+    assert out[-1].lateral_offset_m == pytest.approx(0.32, abs=5e-3)   # not the row at -0.18 m
+    assert out[-1].yaw_rate > 0                                           # steering back left, to it
+
+
+def test_both_gaps_and_one_side_only():
+    s = est()
+    drive(s, [field(0.0)] * 3)
+    two_away = drive(s, [field(0.0, missing=(-1, 0, 1))], t0=3 * FRAME)[0]
+    assert two_away.lateral_offset_m == pytest.approx(0.0, abs=0.01)
+    assert "row 2 spacings" in two_away.reason
+    one_side = drive(s, [field(0.0, missing=(-2, -1, 0))], t0=4 * FRAME)[0]
+    assert one_side.lateral_offset_m == pytest.approx(0.0, abs=0.01)
+
+
+def test_inference_gives_up_after_infer_max_s():
+    s = est(infer_max_s=0.5)
+    drive(s, [field(0.05)] * 3)
+    frames = drive(s, [field(0.05, missing=(0,))] * 20, t0=3 * FRAME)     # 0.63 s of gap
+    assert frames[10].status == "degraded" and frames[10].lateral_offset_m == pytest.approx(0.05, abs=0.01)
+    late = frames[-1]
+    assert late.lateral_offset_m == pytest.approx(0.05 - SPACING, abs=0.01)
+    assert any("unseen for over 0.5 s" in e.reason for e in frames)
+
+
+def test_no_neighbour_where_expected_takes_the_nearest_row():
+    s = est()
+    drive(s, [field(0.0)] * 3)
+    e = drive(s, [[ground_row(0.22, 0.0)]], t0=3 * FRAME)[0]   # a lone row 0.44 spacings away
+    assert e.lateral_offset_m == pytest.approx(0.22, abs=5e-3) and "lost" in e.reason
+
+
+def test_image_only_gap_inferred_along_the_bottom():
+    s = est()
+    seen = drive(s, [field(0.05)] * 4, intr=None)
+    gap = drive(s, [field(0.05, missing=(0,))] * 3, t0=4 * FRAME, intr=None)
+    for e in gap:
+        assert e.lateral_offset_px == pytest.approx(seen[-1].lateral_offset_px, abs=3.0)
+        assert e.heading_error_deg == pytest.approx(seen[-1].heading_error_deg, abs=0.5)
+        assert e.status == "degraded"
+
+
+def ground_arc(radius: float, y_centre_offset: float) -> Row:
+    """Image Row of a ground arc of ``radius`` m curving left, passing (0, y_centre_offset) heading 0."""
+    a = np.linspace(0.0, 0.35, 80)
+    g = np.stack([radius * np.sin(a), y_centre_offset + radius * (1 - np.cos(a))], axis=1)
+    px = ground_to_pixel(g, INTR, MOUNT)
+    px = px[(px[:, 0] >= 0) & (px[:, 0] <= W - 1) & (px[:, 1] >= 0) & (px[:, 1] <= H - 1)]
+    px = px[np.argsort(-px[:, 1])]
+    r = Row(points=px.astype(np.float32), angle_deg=0.0, x_bottom=0.0, confidence=0.9, curved=True)
+    return r
+
+
+def test_parallel_row_of_a_curved_row():
+    from edge.steering import parallel_row
+
+    inner = ground_arc(20.0, 0.5)            # 0.5 m left of the robot, curving left (centre at y = 20.5)
+    outer = ground_arc(20.5, 0.0)            # its neighbour 0.5 m to the right, same centre
+    made = parallel_row(inner, -0.5, INTR, MOUNT, H)
+    ys = np.linspace(H - 1.0, 350.0, 12)
+    assert np.abs(made.x_at(ys) - outer.x_at(ys)).max() < 3.0
+    assert made.curved

@@ -145,3 +145,40 @@ def test_probability_head_is_bounded() -> None:
     with torch.no_grad():
         y = net(torch.randn(2, 3, 64, 64) * 5)
     assert y.shape == (2, 1, 64, 64) and float(y.min()) >= 0 and float(y.max()) <= 1
+
+
+def test_widened_net_computes_the_same_function() -> None:
+    """widen_state: a wider net (same depth) starts as the narrow one, then its new channels can train."""
+    from export.model import UNetSpec, widen_state
+
+    narrow, wide = UNetSpec(base=8, levels=3, input_size=64), UNetSpec(base=12, levels=3, input_size=64)
+    torch.manual_seed(0)
+    a = UNet(narrow)
+    for p in a.parameters():
+        torch.nn.init.normal_(p, std=0.3)
+    for m in a.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.normal_()
+            m.running_var.uniform_(0.5, 2.0)
+    b = UNet(wide)
+    b.load_state_dict(widen_state(a.state_dict(), narrow, wide))
+    a.eval()
+    b.eval()
+    x = torch.randn(2, 3, 64, 64)
+    with torch.no_grad():
+        assert torch.allclose(a(x), b(x), atol=1e-5)
+    assert sum(p.numel() for p in b.parameters()) > 2 * sum(p.numel() for p in a.parameters())
+    # the new channels are live: a gradient step changes the output
+    b.train()
+    loss = b(x).square().mean()
+    loss.backward()
+    assert b.head.weight.grad[0, 8:].abs().sum() > 0
+    with pytest.raises(ValueError, match="cannot widen"):
+        widen_state(a.state_dict(), narrow, UNetSpec(base=12, levels=4, input_size=64))
+
+
+def test_init_from_a_net_of_another_depth_is_refused(data: Path, tmp_path: Path, capsys) -> None:
+    base = ["--data", str(data), "--batch", "4", "--no-progress", "--epochs", "1", "--steps-per-epoch", "1"]
+    assert train.main([*base, "--spec", "tiny", "--out", str(tmp_path / "a")]) == 0
+    assert train.main([*base, "--spec", "edge", "--out", str(tmp_path / "b"), "--init", str(tmp_path / "a" / "best.pt")]) == 2
+    assert "cannot widen" in capsys.readouterr().err
