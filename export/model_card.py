@@ -32,8 +32,9 @@ def table(tables: dict[str, dict]) -> list[str]:
     return out
 
 
-def _parent_run(ckpt: Path) -> list[str]:
-    """Markdown lines describing the run a fine-tuned model was initialised from (its args.json and log)."""
+def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
+    """Markdown lines describing the run a fine-tuned model was initialised from (its args.json and log),
+    and, when that run was itself initialised from another, that run too."""
     run = ckpt.parent
     try:
         args = json.loads((run / "args.json").read_text())
@@ -42,7 +43,9 @@ def _parent_run(ckpt: Path) -> list[str]:
         return [f"Initialised from `{ckpt}` (its run folder is not available)."]
     best = max(log, key=lambda r: r["val_iou"])
     out = [f"### Initialisation: `{run}`", "",
-           f"From scratch: loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
+           ("From scratch" if not args.get("init") else f"Fine-tuned from `{args['init']}`")
+           + f": U-Net `{args.get('spec', 'edge')}` ({', '.join(f'{k} {v}' for k, v in args.get('spec_dict', {}).items())}), "
+           f"loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
            f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
            f"{len(log)} epochs (resumes: {args.get('resumes', [])}); `{ckpt.name}` is epoch {best['epoch']} "
            f"(val IoU {best['val_iou']:.3f})." + (f" Run note: {args['note']}." if args.get("note") else ""), "",
@@ -50,6 +53,8 @@ def _parent_run(ckpt: Path) -> list[str]:
     for r in log:
         out.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
                    f"{r['val_threshold']} | {r['seconds']:.0f} |")
+    if args.get("init") and depth < 4:
+        out += ["", *_parent_run(Path(args["init"]), depth + 1)]
     return out
 
 
