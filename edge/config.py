@@ -143,6 +143,7 @@ class SteeringConfig(_Strict):
     follow_own_row: bool = Field(True, description="centre_row: keep the row being followed; when it goes unseen, infer it from a neighbour at the measured row spacing")
     row_match_frac: float = Field(0.3, gt=0, lt=0.5, description="own-row tracking: a row within this share of the row spacing of the expected position is that row")
     infer_max_s: float = Field(3.0, ge=0, description="own-row tracking: the longest the own row is inferred from neighbours before the nearest row is taken again, s")
+    max_own_offset_frac: float = Field(0.6, ge=0.5, description="own-row tracking: an own row farther than this share of the row spacing from the robot is let go (the robot is nearer another row)")
     mount: CameraMount = CameraMount()
 
 

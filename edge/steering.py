@@ -10,8 +10,9 @@ Tracked target (``SteeringConfig.track``)
     missed detection) but a row sits 1 or 2 spacings away, the own row is inferred from it: on
     the ground, the parallel line that many spacings across; image only, that many spacings
     along the bottom at the own row's last angle. The estimate is then ``degraded`` with a
-    reason. After ``infer_max_s`` of inference, or with no row where the own row or a neighbour
-    should be, the nearest row is taken again.
+    reason. After ``infer_max_s`` of inference, with no row where the own row or a neighbour
+    should be, or once the own row is farther than ``max_own_offset_frac`` of a spacing from the
+    robot (it is nearer another row), the nearest row is taken again.
     ``centre_lane``: the lane between the nearest row left of the centre and the nearest row
     right of it (their midline); with only one side seen it falls back to the nearest row.
 
@@ -211,8 +212,8 @@ class SteeringEstimator:
         xs = x_b + math.tan(math.radians(angle)) * (ys[0] - ys)  # far end right for angle > 0
         return _row_from_points(np.stack([xs, ys], axis=1), neighbour, height)
 
-    def _follow(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str]:
-        """(row index i, k, reason): the own row lies k spacings left (+) / right (-) of row i (k = 0: it is row i)."""
+    def _identify(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str]:
+        """The own row by continuity: (row index i, k, reason) as ``_follow``."""
         cfg = self.cfg
         nearest = int(np.argmin(np.abs(pos - (0.0 if unit == "m" else cx))))
         self._measure_spacing(pos, unit)
@@ -239,6 +240,18 @@ class SteeringEstimator:
         i, k, _ = best
         side = "right" if k > 0 else "left"
         return i, k, f"own row unseen; inferred from the row {abs(k)} spacing{'s' if abs(k) > 1 else ''} to its {side}"
+
+    def _follow(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str]:
+        """(row index i, k, reason): the own row lies k spacings left (+) / right (-) of row i (k = 0: it is row i)."""
+        i, k, reason = self._identify(pos, unit, cx, stamp_ns)
+        s = self._spacing
+        ref = 0.0 if unit == "m" else cx
+        kept = self._own is not None  # (re-acquiring the nearest row forgets the own row)
+        if kept and s is not None and abs(pos[i] - k * s - ref) > self.cfg.max_own_offset_frac * s:
+            self._forget_target()
+            return (int(np.argmin(np.abs(pos - ref))), 0,
+                    f"own row over {self.cfg.max_own_offset_frac:g} spacing away; following the nearest row")
+        return i, k, reason
 
     def _measure_spacing(self, pos: np.ndarray, unit: str) -> None:
         """Running row spacing from adjacent cross positions (frames with at least 3 rows seed it)."""

@@ -262,12 +262,15 @@ def test_without_follow_own_row_the_nearest_neighbour_is_taken():
     assert e.lateral_offset_m == pytest.approx(0.05 - SPACING, abs=0.01)
 
 
-def test_own_row_kept_when_the_robot_drifts_nearer_a_neighbour():
+def test_own_row_kept_past_half_a_spacing_then_let_go():
     s = est()
-    offsets = np.linspace(0.0, 0.32, 17)        # the robot slides right; its row moves to +0.32 m (left)
+    offsets = np.linspace(0.0, 0.28, 15)        # the robot slides right; its row moves to +0.28 m (left)
     out = drive(s, [field(float(y)) for y in offsets])
-    assert out[-1].lateral_offset_m == pytest.approx(0.32, abs=5e-3)   # not the row at -0.18 m
-    assert out[-1].yaw_rate > 0                                           # steering back left, to it
+    assert out[-1].lateral_offset_m == pytest.approx(0.28, abs=5e-3)   # not the nearer row at -0.22 m
+    assert out[-1].yaw_rate > 0 and out[-1].status == "tracking"        # steering back left, to it
+    far = drive(s, [field(0.32)], t0=15 * FRAME)[0]                     # 0.64 spacing: over 0.6
+    assert far.lateral_offset_m == pytest.approx(0.32 - SPACING, abs=5e-3)
+    assert "over 0.6 spacing away" in far.reason
 
 
 def test_both_gaps_and_one_side_only():
