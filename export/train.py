@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -25,12 +26,30 @@ from edge.inference import preprocess
 from export.data import AugmentSpec, augment, eval_view, load_split
 from export.model import SPECS, UNet, UNetSpec, count_parameters, widen_state
 
-LOSSES = ("bce", "focal", "bce_dice")
+LOSSES = ("bce", "focal", "bce_dice", "centre")
+CENTRE_SIGMA_PX = 1.5  # ``centre`` loss: width of the soft target around the label's centre lines, px at the input size
+
+
+def centre_target(target: torch.Tensor, sigma: float = CENTRE_SIGMA_PX) -> torch.Tensor:
+    """Soft target exp(-d^2 / 2 sigma^2), d = distance (px) to the skeleton of each binary label (N, 1, S, S)."""
+    from skimage.morphology import skeletonize
+
+    out = np.zeros(target.shape, np.float32)
+    for i, lab in enumerate(target.numpy()[:, 0] > 0.5):
+        if not lab.any():
+            continue
+        far = (~skeletonize(lab)).astype(np.uint8)
+        d = cv2.distanceTransform(far, cv2.DIST_L2, 5)
+        out[i, 0] = np.exp(-(d * d) / (2 * sigma * sigma))
+    return torch.from_numpy(out)
 
 
 def loss_fn(logits: torch.Tensor, target: torch.Tensor, kind: str, pos_weight: float) -> torch.Tensor:
     """bce: plain BCE (the paper); focal: focal loss gamma 2 (the paper's option);
-    bce_dice: BCE with positive-class weight + soft Dice (the default: thin lines are ~5 % of pixels)."""
+    bce_dice: BCE with positive-class weight + soft Dice (the default: thin lines are ~5 % of pixels);
+    centre: bce_dice against a soft target peaked on the label's centre lines (``centre_target``)."""
+    if kind == "centre":
+        return loss_fn(logits, centre_target(target), "bce_dice", pos_weight)
     if kind == "bce":
         return F.binary_cross_entropy_with_logits(logits, target)
     if kind == "focal":

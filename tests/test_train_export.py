@@ -182,3 +182,13 @@ def test_init_from_a_net_of_another_depth_is_refused(data: Path, tmp_path: Path,
     assert train.main([*base, "--spec", "tiny", "--out", str(tmp_path / "a")]) == 0
     assert train.main([*base, "--spec", "edge", "--out", str(tmp_path / "b"), "--init", str(tmp_path / "a" / "best.pt")]) == 2
     assert "cannot widen" in capsys.readouterr().err
+
+
+def test_centre_target_peaks_on_the_label_centre_line() -> None:
+    y = np.zeros((2, 1, 64, 64), np.float32)
+    y[0, 0, :, 30:35] = 1.0                                  # a 5 px band, centre column 32; label 1 is empty
+    t = train.centre_target(torch.from_numpy(y), sigma=1.5).numpy()
+    assert t.shape == y.shape and float(t[1].max()) == 0.0
+    row = t[0, 0, 32]
+    assert int(np.argmax(row)) == 32 and row[32] == pytest.approx(1.0)
+    assert row[30] == pytest.approx(np.exp(-4 / 4.5), abs=1e-3) and row[20] < 1e-6
