@@ -190,7 +190,7 @@ class SteeringEstimator:
                 target = None
             if target is None:  # the neighbour does not reach the ground: take the nearest row again
                 self._forget_target()
-                i, k, reason = int(np.argmin(np.abs(pos - (0.0 if unit == "m" else cx)))), 0, "own row lost; following the nearest row"
+                i, k, reason = self._nearest(pos, unit, cx), 0, "own row lost; following the nearest row"
                 target = rows[i]
         self._own = float(pos[i] - k * (self._spacing or 0.0))
         self._own_angle = target.angle_deg
@@ -199,6 +199,11 @@ class SteeringEstimator:
         elif self._inferred_since is None:
             self._inferred_since = stamp_ns
         return "row", [target], reason, k != 0
+
+    @staticmethod
+    def _nearest(pos: np.ndarray, unit: str, cx: float) -> int:
+        """Index of the row nearest the robot: ground lateral 0, or the image centre column."""
+        return int(np.argmin(np.abs(pos - (0.0 if unit == "m" else cx))))
 
     def _inferred_row(self, neighbour: Row, offset: float, unit: str, height: int,
                       intr: Intrinsics | None) -> Row | None:
@@ -215,7 +220,7 @@ class SteeringEstimator:
     def _identify(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str]:
         """The own row by continuity: (row index i, k, reason) as ``_follow``."""
         cfg = self.cfg
-        nearest = int(np.argmin(np.abs(pos - (0.0 if unit == "m" else cx))))
+        nearest = self._nearest(pos, unit, cx)
         self._measure_spacing(pos, unit)
         if not cfg.follow_own_row or self._own is None or self._spacing is None:
             return nearest, 0, ""
@@ -249,7 +254,7 @@ class SteeringEstimator:
         kept = self._own is not None  # (re-acquiring the nearest row forgets the own row)
         if kept and s is not None and abs(pos[i] - k * s - ref) > self.cfg.max_own_offset_frac * s:
             self._forget_target()
-            return (int(np.argmin(np.abs(pos - ref))), 0,
+            return (self._nearest(pos, unit, cx), 0,
                     f"own row over {self.cfg.max_own_offset_frac:g} spacing away; following the nearest row")
         return i, k, reason
 
@@ -283,11 +288,13 @@ class SteeringEstimator:
             return None
         return g.heading_rad, g.lateral_offset_m
 
-    def _ground(self, targets: list[Row], fits: list[tuple[float, float] | None], intr: Intrinsics,
-                height: int) -> tuple[float, float, float] | None:
+    def _ground(self, targets: list[Row], rows: list[Row], fits: list[tuple[float, float] | None],
+                intr: Intrinsics, height: int) -> tuple[float, float, float] | None:
         """(heading_rad, lateral_m, agreement 0..1) of the targets on the ground, or None if not projectable.
-        ``fits``: the ground fits of all rows seen (their heading spread is the agreement)."""
-        tf = [self._fit(r, intr, height) for r in targets]
+        ``fits``: the ground fits of all ``rows`` seen (reused for seen targets; their heading spread is
+        the agreement); an inferred target is fitted here."""
+        seen = {id(r): f for r, f in zip(rows, fits, strict=True)}
+        tf = [seen[id(r)] if id(r) in seen else self._fit(r, intr, height) for r in targets]
         if any(f is None for f in tf):
             return None
         heading = float(np.mean([f[0] for f in tf]))
@@ -330,7 +337,7 @@ class SteeringEstimator:
             self._ema = None  # the target switched rows: do not blend two different rows
         self._last_target_x = x_bottom
 
-        ground = self._ground(targets, fits, intr, h) if intr is not None else None
+        ground = self._ground(targets, rows, fits, intr, h) if intr is not None else None
         agreement = ground[2] if ground is not None else 1.0
         count_factor = min(1.0, 0.6 + 0.2 * len(rows))
         conf = float(np.mean([r.confidence for r in targets])) * count_factor * agreement
