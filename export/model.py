@@ -19,6 +19,7 @@ class UNetSpec:
     base: int = 16
     levels: int = 4
     input_size: int = 256
+    context: int = 0  # dilated residual layers after the bottleneck (dilations 2, 4, 8, ...): wider receptive field
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -28,6 +29,7 @@ class UNetSpec:
 SPECS: dict[str, UNetSpec] = {
     "edge": UNetSpec(base=16, levels=4, input_size=256),
     "edge-wide": UNetSpec(base=24, levels=4, input_size=256),
+    "edge-ctx": UNetSpec(base=16, levels=4, input_size=256, context=3),
     "paper": UNetSpec(base=64, levels=5, input_size=512),
     "tiny": UNetSpec(base=8, levels=3, input_size=64),  # smoke tests only
 }
@@ -40,9 +42,26 @@ def _block(cin: int, cout: int) -> nn.Sequential:
     )
 
 
+class _Context(nn.Module):
+    """x + 1x1(ReLU(BN(dilated 3x3(x)))): one residual layer of bottleneck context. The 1x1 conv starts
+    at zero, so a net that gains these layers computes what it computed without them."""
+
+    def __init__(self, ch: int, dilation: int) -> None:
+        super().__init__()
+        mid = max(ch // 2, 1)
+        self.body = nn.Sequential(nn.Conv2d(ch, mid, 3, padding=dilation, dilation=dilation, bias=False),
+                                  nn.BatchNorm2d(mid), nn.ReLU(inplace=True), nn.Conv2d(mid, ch, 1))
+        nn.init.zeros_(self.body[3].weight)
+        nn.init.zeros_(self.body[3].bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.body(x)
+
+
 class UNet(nn.Module):
-    """Encoder of ``levels`` double-conv blocks (channels base * 2**i), max-pool down,
-    bilinear up + concat skip + double-conv, 1x1 conv to one logit channel."""
+    """Encoder of ``levels`` double-conv blocks (channels base * 2**i), max-pool down, ``context``
+    dilated residual layers at the bottleneck, bilinear up + concat skip + double-conv, 1x1 conv to one
+    logit channel."""
 
     def __init__(self, spec: UNetSpec = SPECS["edge"]) -> None:
         super().__init__()
@@ -50,6 +69,7 @@ class UNet(nn.Module):
         ch = [spec.base * 2**i for i in range(spec.levels)]
         self.down = nn.ModuleList([_block(3, ch[0])] + [_block(ch[i - 1], ch[i]) for i in range(1, len(ch))])
         self.pool = nn.MaxPool2d(2)
+        self.context = nn.Sequential(*[_Context(ch[-1], 2 ** (i + 1)) for i in range(spec.context)])
         self.up = nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False)
         self.dec = nn.ModuleList([_block(ch[i + 1] + ch[i], ch[i]) for i in reversed(range(len(ch) - 1))])
         self.head = nn.Conv2d(ch[0], 1, 1)
@@ -60,6 +80,7 @@ class UNet(nn.Module):
             x = blk(x if i == 0 else self.pool(x))
             skips.append(x)
         skips.pop()
+        x = self.context(x)
         for blk in self.dec:
             x = blk(torch.cat([self.up(x), skips.pop()], dim=1))
         return self.head(x)
@@ -115,4 +136,27 @@ def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec
     for j, i in enumerate(reversed(range(old.levels - 1))):  # decoder input: cat(up(level i+1), skip i)
         block(f"dec.{j}", list(range(oc[i + 1])) + [nc[i + 1] + c for c in range(oc[i])], oc[i])
     put("head", list(range(oc[0])), 1)
+    return state
+
+
+def init_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec, seed: int = 0) -> dict[str, torch.Tensor]:
+    """Weights for ``new`` from a trained ``old`` net that compute exactly what the old one computes:
+    as is for the same spec; widened (``widen_state``) for a wider base; context layers that ``new``
+    adds (``new.context > old.context``) start as the identity (their last conv is zero).  Depth must
+    match (the input size may differ: the net is fully convolutional); a net with context layers cannot
+    be widened."""
+    if new.levels != old.levels or new.context < old.context:
+        raise ValueError(f"cannot initialise {new} from {old}: the same levels and no fewer context layers are needed")
+    if new.base != old.base and old.context:
+        raise ValueError(f"cannot widen {old}: its context layers would need widening too")
+    if new.base == old.base:
+        body = dict(old_state)
+    else:
+        body = widen_state(old_state, old, UNetSpec(new.base, new.levels, old.input_size), seed)
+    torch.manual_seed(seed)
+    state = {k: v.clone() for k, v in UNet(new).state_dict().items()}
+    for k, v in body.items():
+        if k not in state or state[k].shape != v.shape:
+            raise ValueError(f"cannot initialise {new} from {old}: weight {k} does not fit")
+        state[k] = v.clone()
     return state

@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from edge.inference import preprocess
 from export.data import AugmentSpec, augment, eval_view, load_split
-from export.model import SPECS, UNet, UNetSpec, count_parameters, widen_state
+from export.model import SPECS, UNet, UNetSpec, count_parameters, init_state
 
 LOSSES = ("bce", "focal", "bce_dice", "centre")
 CENTRE_SIGMA_PX = 1.5  # ``centre`` loss: width of the soft target around the label's centre lines, px at the input size
@@ -135,7 +135,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--steps-per-epoch", type=int, default=None, help="cap optimiser steps per epoch (smoke runs)")
     ap.add_argument("--init", type=Path, default=None,
                     help="start from this checkpoint's weights (fine-tuning; fresh optimiser and schedule; a narrower net of the same depth "
-                         "is widened, computing the same function at the start; ignored when --out holds last.pt, which resumes)")
+                         "is widened and missing context layers start as the identity, computing the same function at the start; ignored when --out holds last.pt, which resumes)")
     ap.add_argument("--grey", type=float, default=AugmentSpec.grey,
                     help="probability of a greyscale training view (robustness to other cameras)")
     ap.add_argument("--no-progress", action="store_true")
@@ -182,13 +182,15 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 ck = torch.load(args.init, map_location="cpu", weights_only=False)
                 init_spec = UNetSpec(**ck["spec"])
-                weights = ck["model"] if init_spec == spec else widen_state(ck["model"], init_spec, spec, args.seed)
+                weights = ck["model"] if init_spec == spec else init_state(ck["model"], init_spec, spec, args.seed)
                 net.load_state_dict(weights)
             except (OSError, KeyError, RuntimeError, TypeError, ValueError) as e:
                 print(f"edge-train: --init {args.init}: {e}", file=sys.stderr)
                 return 2
             print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1}"
-                  + ("" if init_spec == spec else f", widened from base {init_spec.base} to {spec.base}") + ")", file=sys.stderr)
+                  + ("" if init_spec.base == spec.base else f", widened from base {init_spec.base} to {spec.base}")
+                  + ("" if init_spec.context == spec.context else f", {spec.context - init_spec.context} context layers added") + ")",
+                  file=sys.stderr)
         (args.out / "args.json").write_text(json.dumps({**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                                                         "extra": [str(e) for e in args.extra],
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),

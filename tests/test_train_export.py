@@ -181,7 +181,52 @@ def test_init_from_a_net_of_another_depth_is_refused(data: Path, tmp_path: Path,
     base = ["--data", str(data), "--batch", "4", "--no-progress", "--epochs", "1", "--steps-per-epoch", "1"]
     assert train.main([*base, "--spec", "tiny", "--out", str(tmp_path / "a")]) == 0
     assert train.main([*base, "--spec", "edge", "--out", str(tmp_path / "b"), "--init", str(tmp_path / "a" / "best.pt")]) == 2
-    assert "cannot widen" in capsys.readouterr().err
+    assert "cannot initialise" in capsys.readouterr().err
+
+
+def _random_net(spec) -> UNet:
+    torch.manual_seed(0)
+    net = UNet(spec)
+    for p in net.parameters():
+        torch.nn.init.normal_(p, std=0.3)
+    for m in net.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.normal_()
+            m.running_var.uniform_(0.5, 2.0)
+    return net.eval()
+
+
+def test_context_layers_start_as_the_identity_then_train() -> None:
+    """init_state: a net gaining bottleneck context layers (and a wider base) computes what the old
+    one computed; a gradient step then reaches the new layers, and they widen the receptive field."""
+    from export.model import UNetSpec, init_state
+
+    old, new = UNetSpec(base=8, levels=3, input_size=64), UNetSpec(base=12, levels=3, input_size=64, context=2)
+    a = _random_net(old)
+    b = UNet(new)
+    b.load_state_dict(init_state(a.state_dict(), old, new))
+    b.eval()
+    x = torch.randn(2, 3, 64, 64)
+    with torch.no_grad():
+        assert torch.allclose(a(x), b(x), atol=1e-5)
+    b.train()
+    b(x).square().mean().backward()
+    assert b.context[0].body[3].weight.grad.abs().sum() > 0  # the zero conv gets a gradient
+    with pytest.raises(ValueError, match="fewer context"):
+        init_state(b.state_dict(), new, old)
+    with pytest.raises(ValueError, match="cannot widen"):
+        init_state(b.state_dict(), new, UNetSpec(base=16, levels=3, input_size=64, context=2))
+
+    # receptive field: a pixel change 28 px away from the centre reaches the centre output only with context
+    def reach(net: UNet) -> float:
+        z = torch.zeros(1, 3, 64, 64)
+        z2 = z.clone()
+        z2[0, :, 32, 60] = 10.0
+        with torch.no_grad():
+            return float((net(z2) - net(z))[0, 0, 32, 32].abs())
+
+    c = _random_net(UNetSpec(base=8, levels=3, input_size=64, context=2))
+    assert reach(_random_net(old)) == 0.0 and reach(c) > 0.0
 
 
 def test_centre_target_peaks_on_the_label_centre_line() -> None:
