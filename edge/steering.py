@@ -217,22 +217,23 @@ class SteeringEstimator:
         xs = x_b + math.tan(math.radians(angle)) * (ys[0] - ys)  # far end right for angle > 0
         return _row_from_points(np.stack([xs, ys], axis=1), neighbour, height)
 
-    def _identify(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str]:
-        """The own row by continuity: (row index i, k, reason) as ``_follow``."""
+    def _identify(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str, bool]:
+        """The own row by continuity: (row index i, k, reason) as ``_follow``, and whether it is the own
+        row kept from earlier frames (False: the nearest row, taken afresh)."""
         cfg = self.cfg
         nearest = self._nearest(pos, unit, cx)
         self._measure_spacing(pos, unit)
         if not cfg.follow_own_row or self._own is None or self._spacing is None:
-            return nearest, 0, ""
+            return nearest, 0, "", False
         s, pred = self._spacing, self._own
         tol = cfg.row_match_frac * s
         d = np.abs(pos - pred)
         j = int(np.argmin(d))
         if d[j] <= tol:
-            return j, 0, ""
+            return j, 0, "", True
         if self._inferred_since is not None and (stamp_ns - self._inferred_since) / 1e9 > cfg.infer_max_s:
             self._forget_target()
-            return nearest, 0, f"own row unseen for over {cfg.infer_max_s:g} s; following the nearest row"
+            return nearest, 0, f"own row unseen for over {cfg.infer_max_s:g} s; following the nearest row", False
         best: tuple[int, int, float] | None = None
         for k in (1, -1, 2, -2):
             r = np.abs(pos - (pred + k * s))
@@ -241,17 +242,16 @@ class SteeringEstimator:
                 best = (i, k, float(r[i]))
         if best is None:
             self._forget_target()
-            return nearest, 0, "own row lost; following the nearest row"
+            return nearest, 0, "own row lost; following the nearest row", False
         i, k, _ = best
         side = "right" if k > 0 else "left"
-        return i, k, f"own row unseen; inferred from the row {abs(k)} spacing{'s' if abs(k) > 1 else ''} to its {side}"
+        return i, k, f"own row unseen; inferred from the row {abs(k)} spacing{'s' if abs(k) > 1 else ''} to its {side}", True
 
     def _follow(self, pos: np.ndarray, unit: str, cx: float, stamp_ns: int) -> tuple[int, int, str]:
         """(row index i, k, reason): the own row lies k spacings left (+) / right (-) of row i (k = 0: it is row i)."""
-        i, k, reason = self._identify(pos, unit, cx, stamp_ns)
+        i, k, reason, kept = self._identify(pos, unit, cx, stamp_ns)
         s = self._spacing
         ref = 0.0 if unit == "m" else cx
-        kept = self._own is not None  # (re-acquiring the nearest row forgets the own row)
         if kept and s is not None and abs(pos[i] - k * s - ref) > self.cfg.max_own_offset_frac * s:
             self._forget_target()
             return (self._nearest(pos, unit, cx), 0,
