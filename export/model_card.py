@@ -87,10 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     for name, m in card["models"].items():
         md.append(f"| `{name}` | {m['precision']} | {m['bytes']:,} | `{m['sha256']}` |")
     spec = card["spec"]
+    n_ctx = int(spec.get("context", 0))
+    ctx = (f"; {n_ctx} dilated residual context layers after the bottleneck (dilations "
+           f"{', '.join(str(2 ** (i + 1)) for i in range(n_ctx))}: 3x3 conv to half the channels, BN, ReLU, 1x1 conv back, "
+           f"added to the input)" if n_ctx else "")
     md += ["", "The runtime default is the INT8 model (`edge/config.py: ModelConfig.path`).", "",
            "## Model", "",
            f"U-Net, {spec['levels']} levels, {spec['base']} base channels (doubling per level), conv-BN-ReLU x2 per "
-           f"level, bilinear upsampling, sigmoid output; input 3x{spec['input_size']}x{spec['input_size']} RGB "
+           f"level{ctx}, bilinear upsampling, sigmoid output; input 3x{spec['input_size']}x{spec['input_size']} RGB "
            f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability at the same size; "
            f"{args.get('parameters', 0):,} parameters. Mask threshold {card['threshold']} (chosen on val by `edge-train`). "
            f"ONNX opset {card['onnx_opset']}, dynamic batch; max |torch - ONNX| = {card['torch_onnx_max_abs_diff']:.1e}.", "",

@@ -5,7 +5,10 @@
 Runs the shipped pipeline (tiles, as edge-eval) and splits the ground-truth points of the lower
 image half (what CRDA scores) into: rows with no predicted row assigned, points beyond the assigned
 row's extent, points farther than 0.1 spacing (score 0), and the rest, whose |dx| / spacing is
-summarised. Prints one block of text.
+summarised. Then checks how exact the hand-drawn labels are: the straight label rows of each image
+(3 or more) are refitted through their common vanishing point (least squares, each row keeping its
+slope), and the shift that costs them at y = 400 (of 512) and their CRDA against the labels are
+reported. Prints one block of text.
 """
 
 from __future__ import annotations
@@ -22,6 +25,29 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from edge import metrics  # noqa: E402
 from edge.config import load_config  # noqa: E402
 from edge.evaluate import Evaluator, list_labelled  # noqa: E402
+from edge.rows import Row  # noqa: E402
+
+
+def _through_vanishing_point(rows: list) -> list | None:
+    """Straight rows x = a + b y refitted through their least-squares common point (x_v, y_v): each
+    keeps its slope b, a becomes x_v - b y_v. None with fewer than 3 rows or a curved one."""
+    if len(rows) < 3 or any(r.curved for r in rows):
+        return None
+    ab = []
+    for r in rows:
+        p = r.points.astype(np.float64)
+        ab.append(np.linalg.lstsq(np.stack([np.ones(len(p)), p[:, 1]], 1), p[:, 0], rcond=None)[0])
+    ab = np.array(ab)
+    xv, yv = np.linalg.lstsq(np.stack([np.ones(len(ab)), -ab[:, 1]], 1), ab[:, 0], rcond=None)[0]
+    out = []
+    ys = np.linspace(511.0, 0.0, 200)
+    for b in ab[:, 1]:
+        xs = xv + b * (ys - yv)
+        m = (xs >= 0) & (xs <= 511)
+        if m.sum() >= 2:
+            out.append(Row(points=np.stack([xs[m], ys[m]], 1).astype(np.float32), angle_deg=0.0,
+                           x_bottom=float(xv + b * (511.0 - yv)), confidence=1.0, curved=False))
+    return out if len(out) >= 2 else None
 
 
 def main() -> None:
@@ -32,10 +58,17 @@ def main() -> None:
     cfg = load_config(None, overrides={"model": {"path": str(a.model)}} if a.model else None)
     ev = Evaluator(cfg, ["tiles"], False, 512, 16 / 9)
     crdas, lost, zs = [], np.zeros(3), []
+    vp_shift, vp_crda = [], []
     for ip, lp in list_labelled(a.data):
         bgr = cv2.resize(cv2.imread(str(ip)), (512, 512), interpolation=cv2.INTER_AREA)
         gt = (cv2.resize(cv2.imread(str(lp), 0), (512, 512), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8)
         gr = metrics.gt_rows_from_label(gt)
+        vp_rows = _through_vanishing_point(gr)
+        if vp_rows is not None:
+            vp_crda.append(metrics.row_scores(vp_rows, gr, 512, 512).crda)
+            if len(vp_rows) == len(gr):  # (a refitted row that leaves the image is not compared)
+                vp_shift.append(float(np.median([abs(float(a.x_at(400.0)) - float(b.x_at(400.0)))
+                                                 for a, b in zip(gr, vp_rows, strict=True)])))
         _, rows, _ = ev.predict(bgr)["unet-tiles"]
         rs = metrics.row_scores(rows, gr, 512, 512)
         if rs.crda is None:
@@ -69,6 +102,10 @@ def main() -> None:
     print(f"scored points: |dx|/spacing median {np.median(np.abs(z)):.4f}, mean {np.abs(z).mean():.4f}, p90 "
           f"{np.percentile(np.abs(z), 90):.4f}; signed mean {z.mean():+.4f}; mean CRDA score "
           f"{np.mean(np.maximum(0, 1 - (z / metrics.SIGMA_CRDA) ** 2)):.3f}")
+    sh = np.array(vp_shift)
+    print(f"labels through one vanishing point ({len(vp_crda)} images with 3+ straight label rows): median row shift at "
+          f"y = 400 {np.median(sh):.1f} px (per-image medians), CRDA against the labels "
+          f"{np.mean([c for c in vp_crda if c is not None]):.3f}")
 
 
 if __name__ == "__main__":
