@@ -147,26 +147,38 @@ def test_probability_head_is_bounded() -> None:
     assert y.shape == (2, 1, 64, 64) and float(y.min()) >= 0 and float(y.max()) <= 1
 
 
+def _random_net(spec) -> UNet:
+    """A net with random weights and batch-norm statistics, in eval mode (not an all-zeros start)."""
+    torch.manual_seed(0)
+    net = UNet(spec)
+    for p in net.parameters():
+        torch.nn.init.normal_(p, std=0.3)
+    for m in net.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.normal_()
+            m.running_var.uniform_(0.5, 2.0)
+    return net.eval()
+
+
+def _same_function(a: UNet, spec, state: dict) -> tuple[UNet, torch.Tensor]:
+    """The net of ``spec`` loaded with ``state`` (eval mode), checked to compute what ``a`` computes on
+    a random batch; returns it and that batch."""
+    b = UNet(spec)
+    b.load_state_dict(state)
+    b.eval()
+    x = torch.randn(2, 3, 64, 64)
+    with torch.no_grad():
+        assert torch.allclose(a(x), b(x), atol=1e-5)
+    return b, x
+
+
 def test_widened_net_computes_the_same_function() -> None:
     """widen_state: a wider net (same depth) starts as the narrow one, then its new channels can train."""
     from export.model import UNetSpec, widen_state
 
     narrow, wide = UNetSpec(base=8, levels=3, input_size=64), UNetSpec(base=12, levels=3, input_size=64)
-    torch.manual_seed(0)
-    a = UNet(narrow)
-    for p in a.parameters():
-        torch.nn.init.normal_(p, std=0.3)
-    for m in a.modules():
-        if isinstance(m, torch.nn.BatchNorm2d):
-            m.running_mean.normal_()
-            m.running_var.uniform_(0.5, 2.0)
-    b = UNet(wide)
-    b.load_state_dict(widen_state(a.state_dict(), narrow, wide))
-    a.eval()
-    b.eval()
-    x = torch.randn(2, 3, 64, 64)
-    with torch.no_grad():
-        assert torch.allclose(a(x), b(x), atol=1e-5)
+    a = _random_net(narrow)
+    b, x = _same_function(a, wide, widen_state(a.state_dict(), narrow, wide))
     assert sum(p.numel() for p in b.parameters()) > 2 * sum(p.numel() for p in a.parameters())
     # the new channels are live: a gradient step changes the output
     b.train()
@@ -184,18 +196,6 @@ def test_init_from_a_net_of_another_depth_is_refused(data: Path, tmp_path: Path,
     assert "cannot initialise" in capsys.readouterr().err
 
 
-def _random_net(spec) -> UNet:
-    torch.manual_seed(0)
-    net = UNet(spec)
-    for p in net.parameters():
-        torch.nn.init.normal_(p, std=0.3)
-    for m in net.modules():
-        if isinstance(m, torch.nn.BatchNorm2d):
-            m.running_mean.normal_()
-            m.running_var.uniform_(0.5, 2.0)
-    return net.eval()
-
-
 def test_context_layers_start_as_the_identity_then_train() -> None:
     """init_state: a net gaining bottleneck context layers (and a wider base) computes what the old
     one computed; a gradient step then reaches the new layers, and they widen the receptive field."""
@@ -203,12 +203,7 @@ def test_context_layers_start_as_the_identity_then_train() -> None:
 
     old, new = UNetSpec(base=8, levels=3, input_size=64), UNetSpec(base=12, levels=3, input_size=64, context=2)
     a = _random_net(old)
-    b = UNet(new)
-    b.load_state_dict(init_state(a.state_dict(), old, new))
-    b.eval()
-    x = torch.randn(2, 3, 64, 64)
-    with torch.no_grad():
-        assert torch.allclose(a(x), b(x), atol=1e-5)
+    b, x = _same_function(a, new, init_state(a.state_dict(), old, new))
     b.train()
     b(x).square().mean().backward()
     assert b.context[0].body[3].weight.grad.abs().sum() > 0  # the zero conv gets a gradient
