@@ -201,9 +201,14 @@ class SteeringEstimator:
         return "row", [target], reason, k != 0
 
     @staticmethod
-    def _nearest(pos: np.ndarray, unit: str, cx: float) -> int:
-        """Index of the row nearest the robot: ground lateral 0, or the image centre column."""
-        return int(np.argmin(np.abs(pos - (0.0 if unit == "m" else cx))))
+    def _robot(unit: str, cx: float) -> float:
+        """The robot's cross position: ground lateral 0 (m), or the image centre column (px)."""
+        return 0.0 if unit == "m" else cx
+
+    @classmethod
+    def _nearest(cls, pos: np.ndarray, unit: str, cx: float) -> int:
+        """Index of the row nearest the robot."""
+        return int(np.argmin(np.abs(pos - cls._robot(unit, cx))))
 
     def _inferred_row(self, neighbour: Row, offset: float, unit: str, height: int,
                       intr: Intrinsics | None) -> Row | None:
@@ -251,8 +256,7 @@ class SteeringEstimator:
         """(row index i, k, reason): the own row lies k spacings left (+) / right (-) of row i (k = 0: it is row i)."""
         i, k, reason, kept = self._identify(pos, unit, cx, stamp_ns)
         s = self._spacing
-        ref = 0.0 if unit == "m" else cx
-        if kept and s is not None and abs(pos[i] - k * s - ref) > self.cfg.max_own_offset_frac * s:
+        if kept and s is not None and abs(pos[i] - k * s - self._robot(unit, cx)) > self.cfg.max_own_offset_frac * s:
             self._forget_target()
             return (self._nearest(pos, unit, cx), 0,
                     f"own row over {self.cfg.max_own_offset_frac:g} spacing away; following the nearest row")

@@ -182,8 +182,7 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 ck = torch.load(args.init, map_location="cpu", weights_only=False)
                 init_spec = UNetSpec(**ck["spec"])
-                weights = ck["model"] if init_spec == spec else init_state(ck["model"], init_spec, spec, args.seed)
-                net.load_state_dict(weights)
+                net.load_state_dict(init_state(ck["model"], init_spec, spec, args.seed))
             except (OSError, KeyError, RuntimeError, TypeError, ValueError) as e:
                 print(f"edge-train: --init {args.init}: {e}", file=sys.stderr)
                 return 2
