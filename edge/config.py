@@ -82,6 +82,7 @@ class RowsConfig(_Strict):
     """Mask -> rows (see edge.rows for the meaning of each threshold)."""
 
     work_height: int = Field(256, ge=64, description="mask height rows are extracted at, px")
+    threshold_share: float = Field(0.8, gt=0, le=1, description="the pipeline finds rows in the mask above this share of the model threshold (the IoU-best threshold trims the faint flanks that place a row; 0.8 and fit_tol_frac 0.05 were chosen on train images with runs/rows_sensitivity.py --grid)")
     min_length_frac: float = Field(0.25, gt=0, le=1, description="least covered length of a row as a share of the image height")
     allow_curves: bool = True
     min_support: float = Field(0.25, ge=0, le=1, description="least share of a row's visible length with mask support")
@@ -97,7 +98,7 @@ class RowsConfig(_Strict):
     cluster_gap_frac: float = Field(0.03, gt=0, description="... and closer than this share of the width where both are seen")
     assign_tol_frac: float = Field(0.02, gt=0, description="candidate support and duplicate rows: centre points / rows within this share of the height")
     refine_tol_frac: float = Field(0.08, gt=0, description="first refit round: centre points within this share of the height of a seed line are its row (the band narrows to fit_tol_frac)")
-    fit_tol_frac: float = Field(0.03, gt=0, description="last refit round: only centre points this close (share of the height) shape a row")
+    fit_tol_frac: float = Field(0.05, gt=0, description="last refit round: only centre points this close (share of the height) shape a row")
     refine_iterations: int = Field(3, ge=1, le=10, description="assign centre points -> refit rounds (straight; curves get as many less one, at least 2)")
     dir_tol_deg: float = Field(20.0, gt=0, le=90, description="runs: centre points whose local direction differs more from a row's do not shape it, degrees (90 = off)")
     absorb_share: float = Field(0.8, gt=0, le=1, description="in a refit round a row with this share of its centre points in a stronger row's band, that one line or curve fits as well, joins it (1 = off)")

@@ -275,7 +275,7 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
     summary = {
         "data": str(data_dir), "images": len(per_image), "failed": failed, "size": size,
         "aspect": aspect, "transform": transform, "model": {"name": ev.model_info.name, "path": str(ev.model_info.path), "sha256": ev.model_info.sha256,
-                                    "threshold": ev.threshold}, "tables": tables,
+                                    "threshold": ev.threshold}, "rows": ev.rows_cfg.model_dump(), "tables": tables,
         "notes": "angle error: the paper's text definition in true degrees (not /10); IoU and accuracy: hard masks at "
                  "the model threshold (not soft IoU); angle cov (angle_defined_share): share of images where it is defined.",
     }

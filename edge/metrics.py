@@ -63,8 +63,10 @@ __all__ = ["ImageMetrics", "image_metrics", "aggregate", "gt_rows_from_label", "
            "paper_angle_error", "row_scores", "GT_ROWS_CONFIG"]
 
 # ground-truth label lines are clean: keep short labelled fragments that a prediction would drop, and
-# fit each labelled line on its own (no common vanishing point imposed on the labels)
-GT_ROWS_CONFIG = RowsConfig(min_length_frac=0.1, min_support=0.1, vanishing_point=False)
+# fit each labelled line on its own (no common vanishing point imposed on the labels).  The fit band is
+# pinned to the value every reported figure used, so that retuning the predictor's [rows] defaults does
+# not move the ground truth (tests/test_metrics.py holds the whole config)
+GT_ROWS_CONFIG = RowsConfig(min_length_frac=0.1, min_support=0.1, vanishing_point=False, fit_tol_frac=0.03)
 
 SIGMA_CRDA = 0.1       # CRDA tolerance, share of the row spacing (Vidovic et al. 2016)
 MATCH_FRAC = 0.2       # row precision / recall / centre hit tolerance, share of the row spacing

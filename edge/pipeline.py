@@ -109,9 +109,11 @@ class Pipeline:
         return mask
 
     def rows(self, work_mask: np.ndarray, frame_wh: tuple[int, int]) -> list[Row]:
-        """Rows of a working-resolution mask, in frame px (frame_wh = (width, height))."""
+        """Rows of a working-resolution mask, in frame px (frame_wh = (width, height)), found above
+        ``rows.threshold_share`` x the model threshold."""
         sx, sy = frame_wh[0] / work_mask.shape[1], frame_wh[1] / work_mask.shape[0]
-        return [r.scaled(sx, sy) for r in extract_rows(work_mask, self.cfg.rows, threshold=self.threshold)]
+        thr = self.threshold * self.cfg.rows.threshold_share
+        return [r.scaled(sx, sy) for r in extract_rows(work_mask, self.cfg.rows, threshold=thr)]
 
     def process(self, frame: Frame) -> Result:
         """Run every stage on one frame (rows in frame px, steering updated)."""

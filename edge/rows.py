@@ -5,8 +5,8 @@ The paper's structure -- centre lines -> Hough -> clustering -> one line per clu
 departure is marked [departure] and can be switched back where noted.  Everything runs at a reduced
 working height (``RowsConfig.work_height``) and is scaled back:
 
-1. threshold the mask (probabilities > ``threshold``, the model card's value; uint8 0/255 > 255 x
-   threshold; 0/1 and bool as is).  [departure] Hysteresis for probability masks: blobs above
+1. threshold the mask (probabilities > ``threshold``; the pipeline passes ``threshold_share`` x the
+   model card's value; uint8 0/255 > 255 x threshold; 0/1 and bool as is).  [departure] Hysteresis for probability masks: blobs above
    ``low_threshold_ratio`` x threshold count where they touch a pixel above the threshold (the faint
    flanks and bridges of a row; faint specks alone do not).  Area-resized to the working height (a
    working pixel is on when a quarter of it is covered);

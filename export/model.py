@@ -30,6 +30,7 @@ SPECS: dict[str, UNetSpec] = {
     "edge": UNetSpec(base=16, levels=4, input_size=256),
     "edge-wide": UNetSpec(base=24, levels=4, input_size=256),
     "edge-ctx": UNetSpec(base=16, levels=4, input_size=256, context=3),
+    "edge-ctx4": UNetSpec(base=16, levels=4, input_size=256, context=4),  # + dilation 16: the whole tile
     "paper": UNetSpec(base=64, levels=5, input_size=512),
     "tiny": UNetSpec(base=8, levels=3, input_size=64),  # smoke tests only
 }
@@ -101,6 +102,13 @@ def count_parameters(net: nn.Module) -> int:
     return sum(p.numel() for p in net.parameters())
 
 
+def _fresh_state(spec: UNetSpec, seed: int) -> dict[str, torch.Tensor]:
+    """A new net's initial weights drawn from ``seed``, leaving torch's global RNG as it was."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return {k: v.clone() for k, v in UNet(spec).state_dict().items()}
+
+
 def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec, seed: int = 0) -> dict[str, torch.Tensor]:
     """Weights of a wider U-Net (``new.base >= old.base``, same levels) that computes exactly what
     the old one computes: old channels keep their weights, new channels start random with zero
@@ -110,8 +118,7 @@ def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec
         raise ValueError(f"cannot widen {old} to {new}: same levels and a base at least as wide are needed")
     oc = [old.base * 2**i for i in range(old.levels)]
     nc = [new.base * 2**i for i in range(new.levels)]
-    torch.manual_seed(seed)
-    state = {k: v.clone() for k, v in UNet(new).state_dict().items()}
+    state = _fresh_state(new, seed)
 
     def put(prefix: str, in_idx: list[int], n_out: int) -> None:
         w_old = old_state[f"{prefix}.weight"]
@@ -153,8 +160,7 @@ def init_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec,
         body = dict(old_state)
     else:
         body = widen_state(old_state, old, UNetSpec(new.base, new.levels, old.input_size), seed)
-    torch.manual_seed(seed)
-    state = {k: v.clone() for k, v in UNet(new).state_dict().items()}
+    state = _fresh_state(new, seed)
     for k, v in body.items():
         if k not in state or state[k].shape != v.shape:
             raise ValueError(f"cannot initialise {new} from {old}: weight {k} does not fit")

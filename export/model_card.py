@@ -32,6 +32,14 @@ def table(tables: dict[str, dict]) -> list[str]:
     return out
 
 
+def _resumes(resumes: list[dict]) -> str:
+    """One sentence on a run's resumes (edge-train's args.json "resumes"), or that it ran through."""
+    if not resumes:
+        return " Ran without a resume."
+    steps = ", ".join(f"after epoch {r['after_epoch']} with --epochs {r['epochs']}" for r in resumes)
+    return f" Resumed {steps} (the cosine schedule follows the final epoch count from the resume on)."
+
+
 def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
     """Markdown lines describing the run a fine-tuned model was initialised from (its args.json and log),
     and, when that run was itself initialised from another, that run too."""
@@ -47,8 +55,8 @@ def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
            + f": U-Net `{args.get('spec', 'edge')}` ({', '.join(f'{k} {v}' for k, v in args.get('spec_dict', {}).items())}), "
            f"loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
            f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
-           f"{len(log)} epochs (resumes: {args.get('resumes', [])}); `{ckpt.name}` is epoch {best['epoch']} "
-           f"(val IoU {best['val_iou']:.3f})." + (f" Run note: {args['note']}." if args.get("note") else ""), "",
+           f"{len(log)} epochs; `{ckpt.name}` is epoch {best['epoch']} (val IoU {best['val_iou']:.3f})."
+           + _resumes(args.get("resumes", [])) + (f" Run note: {args['note']}." if args.get("note") else ""), "",
            "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
     for r in log:
         out.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
@@ -104,8 +112,7 @@ def main(argv: list[str] | None = None) -> int:
            f"Loss `{args['loss']}` (BCE with positive-class weight {args['pos_weight']} + soft Dice), Adam lr {args['lr']} "
            f"with one warm-up epoch and cosine decay, batch {args['batch']}, seed {args['seed']}, {len(log)} epochs run "
            f"on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} (val IoU {best['val_iou']:.3f} at threshold "
-           f"{best['val_threshold']}). Resumed runs: {args.get('resumes', [])} (the cosine schedule follows the "
-           f"final epoch count from the resume on)."
+           f"{best['val_threshold']})." + _resumes(args.get("resumes", []))
            + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else "")
            + (f" Run note: {args['note']}." if args.get("note") else ""), "",
            "Augmentation (`export/data.py: AugmentSpec`): random crops (35-100 % of the area, biased to the lower "
@@ -120,8 +127,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.get("init"):
         md += ["", *_parent_run(Path(args["init"]))]
     md += ["", "## Validation (edge-eval, onnxruntime, CRDLD val)", "",
-           f"`edge-eval {ev['data']}`; model `{ev['model']['path']}` (sha256 {ev['model']['sha256']}); metrics at "
+           f"`edge-eval {ev['data']}`; model `{Path(ev['model']['path']).name}` (sha256 {ev['model']['sha256']}); metrics at "
            f"{ev['size']}x{ev['size']}; the 16:9 aspect restored before the pipeline. {ev['notes']}", ""]
+    if "rows" in ev:
+        r = ev["rows"]
+        md += [f"Rows were found above {ev['model']['threshold'] * r['threshold_share']:.2f} (`threshold_share` "
+               f"{r['threshold_share']} x the model threshold), fit band `fit_tol_frac` {r['fit_tol_frac']}, vanishing "
+               f"point {'on' if r['vanishing_point'] else 'off'}; every `[rows]` setting of this evaluation: "
+               f"`{json.dumps(r, separators=(',', ':'))}`.", ""]
     md += table(ev["tables"]["all"])
     for extra in a.eval_extra:
         name, path = extra.split("=", 1)

@@ -142,6 +142,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return ap.parse_args(argv)
 
 
+def _context_added(n: int) -> str:
+    return "" if n == 0 else f", {n} context layer{'s' if n > 1 else ''} added"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -188,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
             print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1}"
                   + ("" if init_spec.base == spec.base else f", widened from base {init_spec.base} to {spec.base}")
-                  + ("" if init_spec.context == spec.context else f", {spec.context - init_spec.context} context layers added") + ")",
+                  + _context_added(spec.context - init_spec.context) + ")",
                   file=sys.stderr)
         (args.out / "args.json").write_text(json.dumps({**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                                                         "extra": [str(e) for e in args.extra],

@@ -2,10 +2,11 @@
 behind the README's Accuracy notes.
 
     python runs/rows_sensitivity.py ../shared/crdld/val ../shared/crdld/train --limit 240 \
-        [--model M.onnx] [--average OTHER.onnx]
+        [--model M.onnx] [--average OTHER.onnx] [--grid]
 
 Runs the shipped pipeline (tiles, as edge-eval) once per image, keeps the stitched working-resolution
-mask, then re-extracts the rows from it with one `[rows]` setting changed at a time and scores them
+mask, then re-extracts the rows from it with one `[rows]` setting changed at a time (``--grid``: every
+pair of GRID_FIT_TOL x GRID_THRESHOLD, the two settings that moved CRDA most) and scores them
 against the labels (edge.metrics.row_scores, label frame 512x512). With ``--average`` the masks of
 the two models are averaged first (an ensemble: does a second model fix the first one's errors?).
 Prints one line per variant and folder: CRDA, row precision, row recall, centre hit.
@@ -27,19 +28,23 @@ from edge.evaluate import list_labelled  # noqa: E402
 from edge.pipeline import Pipeline  # noqa: E402
 from edge.rows import extract_rows  # noqa: E402
 
-#: (name, [rows] overrides, threshold or None for the model's)
+#: (name, [rows] overrides, threshold or None for the model's x rows.threshold_share)
 VARIANTS: list[tuple[str, dict, float | None]] = [
     ("defaults", {}, None),
     ("fan_min_score 0.2", {"fan_min_score": 0.2}, None),
     ("fan_min_score 0.45", {"fan_min_score": 0.45}, None),
-    ("fit_tol_frac 0.02", {"fit_tol_frac": 0.02}, None),
-    ("fit_tol_frac 0.045", {"fit_tol_frac": 0.045}, None),
+    ("fit_tol_frac 0.03 (the old default)", {"fit_tol_frac": 0.03}, None),
+    ("fit_tol_frac 0.07", {"fit_tol_frac": 0.07}, None),
     ("min_support 0.15", {"min_support": 0.15}, None),
     ("min_length_frac 0.15", {"min_length_frac": 0.15}, None),
     ("allow_curves false", {"allow_curves": False}, None),
     ("low_threshold_ratio 1 (no hysteresis)", {"low_threshold_ratio": 1.0}, None),
-    ("threshold 0.4", {}, 0.4),
+    ("threshold 0.35", {}, 0.35),
+    ("threshold 0.5 (share 1, the old default)", {}, 0.5),
 ]
+
+GRID_FIT_TOL = (0.03, 0.04, 0.045, 0.05, 0.06)
+GRID_THRESHOLD = (0.35, 0.4, 0.45, 0.5)
 
 
 def masks(data: Path, model: Path | None, limit: int | None) -> list[tuple[np.ndarray, list]]:
@@ -77,6 +82,7 @@ def main() -> None:
     ap.add_argument("--limit", type=int, default=None, help="first N images of each folder")
     ap.add_argument("--model", type=Path, default=None, help="ONNX model (default: the shipped one)")
     ap.add_argument("--average", type=Path, default=None, help="a second ONNX model whose masks are averaged in")
+    ap.add_argument("--grid", action="store_true", help="fit_tol_frac x threshold pairs instead of one change at a time")
     a = ap.parse_args()
     base = load_config(None, overrides={"model": {"path": str(a.model)}} if a.model else None)
     thr = Pipeline(base).threshold
@@ -87,10 +93,13 @@ def main() -> None:
             other = masks(d, a.average, a.limit)
             sets[f"{d} (average of 2 models)"] = [((m1 + m2) / 2, g) for (m1, g), (m2, _) in zip(items, other, strict=True)]
         sets[str(d)] = items
-    for name, over, t in VARIANTS:
+    variants = VARIANTS
+    if a.grid:
+        variants = [(f"fit_tol_frac {f} threshold {t}", {"fit_tol_frac": f}, t) for f in GRID_FIT_TOL for t in GRID_THRESHOLD]
+    for name, over, t in variants:
         cfg = base.rows.model_copy(update=over)
         for d, items in sets.items():
-            print(f"{name:40s} {d} ({len(items)} images): {score(items, cfg, t or thr)}", flush=True)
+            print(f"{name:40s} {d} ({len(items)} images): {score(items, cfg, t or thr * cfg.threshold_share)}", flush=True)
 
 
 if __name__ == "__main__":

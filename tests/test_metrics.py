@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from edge.metrics import (
+    GT_ROWS_CONFIG,
     ImageMetrics,
     aggregate,
     gt_rows_from_label,
@@ -217,3 +218,24 @@ def test_real_labels_against_themselves(crdld):
     ext = aggregate(extracted)
     assert ext["crda"] > 0.98 and ext["row_precision"] > 0.98 and ext["row_recall"] > 0.98
     assert ext["centre_hit_rate"] == 1.0 and ext["centre_angle_err_deg"] < 0.5
+
+
+def test_ground_truth_rows_config_is_pinned():
+    """The label-row fit behind every row metric stays as it was when the reported figures were made:
+    a change to RowsConfig's defaults (a predictor retune) must not move the ground truth. If this
+    fails, pin the old value in edge.metrics.GT_ROWS_CONFIG. (threshold_share is the pipeline's, not
+    extract_rows': labels are fitted at 0.5.)"""
+    pinned = {
+        "work_height": 256, "min_length_frac": 0.1, "allow_curves": True, "min_support": 0.1, "centres": "runs",
+        "low_threshold_ratio": 0.6, "max_run_frac": 0.2, "hough_votes_frac": 0.06, "hough_dir_tol_deg": 10.0,
+        "max_candidates": 60, "max_angle_deg": 80.0, "clustering": "leaders", "cluster_angle_deg": 4.0,
+        "cluster_gap_frac": 0.03, "assign_tol_frac": 0.02, "refine_tol_frac": 0.08, "fit_tol_frac": 0.03,
+        "refine_iterations": 3, "dir_tol_deg": 20.0, "absorb_share": 0.8, "curve_gain": 0.5,
+        "curve_min_dev_frac": 0.02, "curve_max_dev_frac": 0.12, "curve_snr": 3.0, "cover_tol_frac": 0.004,
+        "claim_tol_frac": 0.02, "min_own_share": 0.5, "no_cross_top_frac": 0.35, "vanishing_point": False,
+        "vp_tol_frac": 0.05, "vp_min_inlier_share": 0.4, "vp_max_curved_share": 0.3, "vp_max_y_frac": 0.3,
+        "vp_min_y_frac": -3.0, "fan_top_frac": 0.3, "fan_min_score": 0.3, "fan_min_sep_frac": 0.05,
+    }
+    got = GT_ROWS_CONFIG.model_dump()
+    got.pop("threshold_share")
+    assert got == pinned

@@ -123,3 +123,17 @@ def test_default_config_loads_the_shipped_model(default_model):
     assert res.mask.min() >= 0.0 and res.mask.max() <= 1.0
     assert res.steering.status in ("tracking", "degraded", "no_rows")
     assert all(0 <= r.confidence <= 1 for r in res.rows)
+
+
+def test_rows_are_found_above_a_share_of_the_model_threshold(exg_path):
+    """Pipeline.rows thresholds at rows.threshold_share x the model threshold: a faint row of
+    probability 0.45 is a row at the default share (0.8 x 0.5 = 0.4) and none at share 1."""
+    work = np.zeros((256, 256), np.float32)
+    cv2.line(work, (128, 255), (128, 0), 0.45, 7)
+    found = {}
+    for share in (0.8, 1.0):
+        cfg = make_cfg(exg_path)
+        cfg.rows.threshold_share = share
+        found[share] = Pipeline(cfg).rows(work, (512, 512))
+    assert len(found[0.8]) == 1 and abs(found[0.8][0].x_bottom - 256.5) < 3, found[0.8]
+    assert found[1.0] == []

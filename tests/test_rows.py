@@ -69,8 +69,9 @@ def test_vanishing_point_helps_on_real_model_masks(crdld, default_model):
     """On the shipped model's masks of all 237 real val images (run as edge-eval does: 512x512 shown at
     16:9, tiles), the fan through the vanishing point scores a higher CRDA and a lower centre-row angle
     error than the fitted rows alone, and misses the centre row on at most one more image.
-    (croprow-unet-edge16ctx: CRDA 0.736 vs 0.729, centre angle 0.98 vs 1.16 deg, hit 0.983 vs 0.987;
-    the previous model without context layers gained more: 0.703 vs 0.682, hit 0.979 vs 0.954.)"""
+    (croprow-unet-edge16ctx4, rows above 0.8 x its threshold: CRDA 0.752 vs 0.740, centre angle 0.99 vs
+    1.07 deg, hit 0.987 vs 0.992; croprow-unet-edge16ctx at the old row settings: 0.736 vs 0.729; the
+    model without context layers gained more: 0.703 vs 0.682, hit 0.979 vs 0.954.)"""
     from edge.config import Config
     from edge.evaluate import list_labelled
     from edge.metrics import gt_rows_from_label, row_scores
@@ -86,7 +87,7 @@ def test_vanishing_point_helps_on_real_model_masks(crdld, default_model):
         lab = cv2.imread(str(lab_path), cv2.IMREAD_GRAYSCALE)
         gt = gt_rows_from_label((cv2.resize(lab, (512, 512), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8))
         for vp in (True, False):
-            rows = extract_rows(mask, RowsConfig(vanishing_point=vp), threshold=pipe.threshold)
+            rows = extract_rows(mask, RowsConfig(vanishing_point=vp), threshold=pipe.threshold * cfg.rows.threshold_share)
             rows = [r.scaled(512 / mask.shape[1], 512 / mask.shape[0]) for r in rows]
             scores[vp].append(row_scores(rows, gt, 512, 512))
     crda = {k: np.mean([s.crda for s in v if s.crda is not None]) for k, v in scores.items()}

@@ -197,13 +197,19 @@ def test_init_from_a_net_of_another_depth_is_refused(data: Path, tmp_path: Path,
 
 
 def test_context_layers_start_as_the_identity_then_train() -> None:
-    """init_state: a net gaining bottleneck context layers (and a wider base) computes what the old
-    one computed; a gradient step then reaches the new layers, and they widen the receptive field."""
+    """init_state: a net gaining bottleneck context layers (and a wider base), or one more context layer
+    (as the shipped edge-ctx4 did from edge-ctx), computes what the old one computed, without touching
+    torch's global RNG; a gradient step then reaches the new layers, and they widen the receptive field."""
     from export.model import UNetSpec, init_state
 
     old, new = UNetSpec(base=8, levels=3, input_size=64), UNetSpec(base=12, levels=3, input_size=64, context=2)
     a = _random_net(old)
-    b, x = _same_function(a, new, init_state(a.state_dict(), old, new))
+    rng = torch.get_rng_state()
+    state = init_state(a.state_dict(), old, new)
+    assert torch.equal(torch.get_rng_state(), rng)
+    b, x = _same_function(a, new, state)
+    more = UNetSpec(base=12, levels=3, input_size=64, context=3)
+    _same_function(_random_net(new), more, init_state(_random_net(new).state_dict(), new, more))
     b.train()
     b(x).square().mean().backward()
     assert b.context[0].body[3].weight.grad.abs().sum() > 0  # the zero conv gets a gradient
