@@ -67,6 +67,11 @@ class Pipeline:
         self.steering = SteeringEstimator(self.cfg.steering)
         self._plans: dict[tuple[int, int], TilePlan] = {}
 
+    @property
+    def rows_threshold(self) -> float:
+        """The probability above which rows are found: ``rows.threshold_share`` x the mask threshold."""
+        return self.threshold * self.cfg.rows.threshold_share
+
     def plan(self, width: int, height: int) -> TilePlan:
         key = (width, height)
         if key not in self._plans:
@@ -110,10 +115,9 @@ class Pipeline:
 
     def rows(self, work_mask: np.ndarray, frame_wh: tuple[int, int]) -> list[Row]:
         """Rows of a working-resolution mask, in frame px (frame_wh = (width, height)), found above
-        ``rows.threshold_share`` x the model threshold."""
+        ``rows_threshold``."""
         sx, sy = frame_wh[0] / work_mask.shape[1], frame_wh[1] / work_mask.shape[0]
-        thr = self.threshold * self.cfg.rows.threshold_share
-        return [r.scaled(sx, sy) for r in extract_rows(work_mask, self.cfg.rows, threshold=thr)]
+        return [r.scaled(sx, sy) for r in extract_rows(work_mask, self.cfg.rows, threshold=self.rows_threshold)]
 
     def process(self, frame: Frame) -> Result:
         """Run every stage on one frame (rows in frame px, steering updated)."""

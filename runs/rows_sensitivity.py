@@ -28,7 +28,7 @@ from edge.evaluate import list_labelled  # noqa: E402
 from edge.pipeline import Pipeline  # noqa: E402
 from edge.rows import extract_rows  # noqa: E402
 
-#: (name, [rows] overrides, threshold or None for the model's x rows.threshold_share)
+#: (name, [rows] overrides, threshold or None for the pipeline's rows_threshold)
 VARIANTS: list[tuple[str, dict, float | None]] = [
     ("defaults", {}, None),
     ("fan_min_score 0.2", {"fan_min_score": 0.2}, None),
@@ -85,7 +85,7 @@ def main() -> None:
     ap.add_argument("--grid", action="store_true", help="fit_tol_frac x threshold pairs instead of one change at a time")
     a = ap.parse_args()
     base = load_config(None, overrides={"model": {"path": str(a.model)}} if a.model else None)
-    thr = Pipeline(base).threshold
+    thr = Pipeline(base).rows_threshold
     sets = {}
     for d in a.data:
         items = masks(d, a.model, a.limit)
@@ -99,7 +99,7 @@ def main() -> None:
     for name, over, t in variants:
         cfg = base.rows.model_copy(update=over)
         for d, items in sets.items():
-            print(f"{name:40s} {d} ({len(items)} images): {score(items, cfg, t or thr * cfg.threshold_share)}", flush=True)
+            print(f"{name:40s} {d} ({len(items)} images): {score(items, cfg, t or thr)}", flush=True)
 
 
 if __name__ == "__main__":

@@ -87,7 +87,7 @@ def test_vanishing_point_helps_on_real_model_masks(crdld, default_model):
         lab = cv2.imread(str(lab_path), cv2.IMREAD_GRAYSCALE)
         gt = gt_rows_from_label((cv2.resize(lab, (512, 512), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8))
         for vp in (True, False):
-            rows = extract_rows(mask, RowsConfig(vanishing_point=vp), threshold=pipe.threshold * cfg.rows.threshold_share)
+            rows = extract_rows(mask, RowsConfig(vanishing_point=vp), threshold=pipe.rows_threshold)
             rows = [r.scaled(512 / mask.shape[1], 512 / mask.shape[0]) for r in rows]
             scores[vp].append(row_scores(rows, gt, 512, 512))
     crda = {k: np.mean([s.crda for s in v if s.crda is not None]) for k, v in scores.items()}
