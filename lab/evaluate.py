@@ -39,6 +39,7 @@ from edge.source import Frame
 from export.data import list_labelled
 from lab import metrics
 from lab.baseline import exg_otsu_mask
+from lab.plotting import pyplot_or_none
 
 log = logging.getLogger("edge.eval")
 
@@ -185,13 +186,8 @@ def _grid(tiles: list[np.ndarray], labels: list[str], cols: int = 4, side: int =
 
 
 def _plot_errors(per_image: list[dict], methods: list[str], path: Path) -> bool:
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        log.warning("matplotlib not installed: skipping %s (pip install croprow-edge[dev])", path)
+    plt = pyplot_or_none(path)
+    if plt is None:
         return False
     keys = [("crda", "CRDA"), ("angle_error_deg", "paper angle error (deg)"),
             ("centre_angle_err_deg", "centre-row angle error (deg)"), ("centre_x_err_px", "centre-row x error (px)")]

@@ -39,6 +39,7 @@ from edge.inference import ModelError
 from export.conditions import CONDITIONS, Condition, draw_label
 from lab import metrics
 from lab.evaluate import Evaluator, list_labelled
+from lab.plotting import pyplot_or_none
 
 log = logging.getLogger("lab.suite")
 SIZE = 512
@@ -204,13 +205,8 @@ def report_md(summary: dict, plotted: bool) -> str:
 
 
 def plot(results: list[dict], methods: list[str], path: Path) -> bool:
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        log.warning("matplotlib not installed: skipping %s", path)
+    plt = pyplot_or_none(path)
+    if plt is None:
         return False
     names = [r["condition"] for r in results]
     y = np.arange(len(names))

@@ -1,0 +1,76 @@
+"""edge-soup: weight averaging of two checkpoints of one lineage, BN re-estimation, and its failures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+torch = pytest.importorskip("torch", reason="the train extra (torch) is not installed")
+
+from support.splits import make_split as _make_split  # noqa: E402
+
+from export import soup, train  # noqa: E402
+from export.model import UNet, UNetSpec  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory) -> tuple[Path, Path, Path]:
+    """A tiny run (A) and a fine-tune of it with different data (B), both by edge-train itself."""
+    root = tmp_path_factory.mktemp("soup")
+    _make_split(root / "crdld" / "train", 6, 0)
+    _make_split(root / "crdld" / "val", 2, 1)
+    _make_split(root / "extra", 6, 2)
+    common = ["--spec", "tiny", "--batch", "4", "--epochs", "1", "--threads", "1", "--no-progress"]
+    assert train.main(["--data", str(root / "crdld"), "--out", str(root / "a"), "--seed", "0", *common]) == 0
+    assert train.main(["--data", str(root / "crdld"), "--out", str(root / "b"), "--seed", "1",
+                       "--init", str(root / "a" / "best.pt"), "--extra", str(root / "extra"),
+                       "--extra-share", "0.5", "--lr", "0.01", *common]) == 0
+    return root, root / "a" / "best.pt", root / "b" / "best.pt"
+
+
+def test_alpha_ends_reproduce_the_parents_and_the_middle_is_between(two_runs) -> None:
+    _, a, b = two_runs
+    sa = torch.load(a, weights_only=False)["model"]
+    sb = torch.load(b, weights_only=False)["model"]
+    k = next(k for k, v in sa.items() if v.is_floating_point() and not torch.equal(v, sb[k]))
+    assert torch.equal(soup.average_states(sa, sb, 0.0)[k], sa[k])
+    assert torch.equal(soup.average_states(sa, sb, 1.0)[k], sb[k])
+    mid = soup.average_states(sa, sb, 0.5)[k]
+    assert torch.allclose(mid, (sa[k] + sb[k]) / 2)
+
+
+def test_soup_writes_a_checkpoint_edge_export_can_read_with_bn_re_estimated(two_runs, tmp_path: Path) -> None:
+    root, a, b = two_runs
+    out = tmp_path / "soup"
+    assert soup.main([str(a), str(b), "--alpha", "0.5", "--out", str(out), "--data", str(root / "crdld"),
+                      "--extra", str(root / "extra"), "--recalib", "8", "--threads", "1"]) == 0
+    ck = torch.load(out / "best.pt", weights_only=False)
+    assert ck["soup"]["alpha"] == 0.5 and ck["soup"]["recalib_views"] == 8
+    assert 0.3 <= ck["threshold"] <= 0.7
+    net = UNet(UNetSpec(**ck["spec"]))
+    net.load_state_dict(ck["model"])  # loads: same layers
+    plain = soup.average_states(torch.load(a, weights_only=False)["model"], torch.load(b, weights_only=False)["model"], 0.5)
+    bn_mean = next(k for k in plain if k.endswith("running_mean"))
+    assert not torch.allclose(ck["model"][bn_mean], plain[bn_mean])  # re-estimated, not averaged
+    w = next(k for k in plain if k.endswith("weight") and plain[k].ndim == 4)
+    assert torch.equal(ck["model"][w], plain[w])  # weights are the average
+    meta = json.loads((out / "args.json").read_text())
+    assert meta["alpha"] == 0.5 and meta["soup_of"] == [str(a), str(b)]
+    assert json.loads((out / "log.jsonl").read_text())["val_iou"] == ck["metrics"]["val_iou"]
+
+
+def test_bad_inputs_are_one_line_and_exit_2(two_runs, tmp_path: Path, capsys) -> None:
+    root, a, _ = two_runs
+    other = tmp_path / "other.pt"
+    torch.save({"model": UNet(UNetSpec(base=4, levels=2, input_size=64)).state_dict(),
+                "spec": UNetSpec(base=4, levels=2, input_size=64).to_dict()}, other)
+    for argv, needle in (
+        ([str(a), str(tmp_path / "missing.pt")], "missing.pt"),
+        ([str(a), str(other)], "different specs"),
+        ([str(a), str(a), "--alpha", "1.5"], "--alpha"),
+    ):
+        assert soup.main([*argv, "--out", str(tmp_path / "o"), "--data", str(root / "crdld")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and needle in err, err
