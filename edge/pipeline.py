@@ -19,11 +19,19 @@ import numpy as np
 from edge.config import Config
 from edge.evidence import Quality, frame_quality, strong_support
 from edge.inference import RowModel
-from edge.row_ends import RowEnd, find_row_ends, plant_map
+from edge.row_ends import RowEnd, find_row_ends, green_map
 from edge.rows import Row, extract_rows
 from edge.source import Frame
 from edge.steering import SteeringEstimate, SteeringEstimator, _intrinsics_at
-from edge.tiling import TilePlan, check_frame, cut_tiles, plan_tiles, stitch
+from edge.tiling import (
+    TilePlan,
+    check_frame,
+    cut_scaled,
+    plan_tiles,
+    scale_frame,
+    scale_interpolation,
+    stitch,
+)
 
 STAGES = ("quality", "tile", "infer", "stitch", "rows", "row_ends", "steering")
 
@@ -67,6 +75,7 @@ class Front:
     quality: Quality
     timings: dict[str, float]
     start: float  # perf_counter at the front's start, s
+    scaled: np.ndarray | None = None  # the frame as resized for the tiles (reused for the plant evidence)
 
 
 class Pipeline:
@@ -109,18 +118,21 @@ class Pipeline:
                    ) -> tuple[np.ndarray, TilePlan]:
         """(N, s, s) float32 model outputs for the frame's tiles, and the tile plan."""
         w, h = check_frame(bgr)
-        return self._tile_probs(bgr, w, h, {} if timings is None else timings)
+        return self._tile_probs(bgr, w, h, {} if timings is None else timings)[:2]
 
-    def _tile_probs(self, bgr: np.ndarray, w: int, h: int, t: dict[str, float]) -> tuple[np.ndarray, TilePlan]:
-        """``tile_probs`` of a frame already checked to be (h, w, 3) uint8."""
+    def _tile_probs(self, bgr: np.ndarray, w: int, h: int, t: dict[str, float]
+                    ) -> tuple[np.ndarray, TilePlan, np.ndarray]:
+        """``tile_probs`` of a frame already checked to be (h, w, 3) uint8, and the frame resized for
+        the tiles (``edge.tiling.scale_frame``)."""
         t0 = time.perf_counter()
         plan = self.plan(w, h)
-        tiles = cut_tiles(bgr, plan, out_side=self.model.input_size, checked=True)
+        scaled = scale_frame(bgr, plan, self.model.input_size, checked=True)
+        tiles = cut_scaled(scaled, plan, self.model.input_size)
         t1 = time.perf_counter()
         probs = self.model.predict(tiles)
         t2 = time.perf_counter()
         t["tile"], t["infer"] = (t1 - t0) * 1e3, (t2 - t1) * 1e3
-        return probs, plan
+        return probs, plan, scaled
 
     def stitch(self, probs: np.ndarray, plan: TilePlan, out_hw: tuple[int, int]) -> np.ndarray:
         """Tile outputs -> (h, w) float32 mask of the whole frame at ``out_hw`` (rows, cols) px."""
@@ -129,16 +141,16 @@ class Pipeline:
     def mask(self, bgr: np.ndarray, timings: dict[str, float] | None = None) -> np.ndarray:
         """Stitched (h, w) float32 probabilities at working resolution for one BGR frame."""
         w, h = check_frame(bgr)
-        return self._mask(bgr, w, h, {} if timings is None else timings)
+        return self._mask(bgr, w, h, {} if timings is None else timings)[0]
 
-    def _mask(self, bgr: np.ndarray, w: int, h: int, t: dict[str, float]) -> np.ndarray:
-        """``mask`` of a frame already checked to be (h, w, 3) uint8."""
-        probs, plan = self._tile_probs(bgr, w, h, t)
+    def _mask(self, bgr: np.ndarray, w: int, h: int, t: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        """``mask`` of a frame already checked to be (h, w, 3) uint8, and the frame resized for the tiles."""
+        probs, plan, scaled = self._tile_probs(bgr, w, h, t)
         t2 = time.perf_counter()
         ww, wh = self.work_size(w, h)
         mask = self.stitch(probs, plan, (wh, ww))
         t["stitch"] = (time.perf_counter() - t2) * 1e3
-        return mask
+        return mask, scaled
 
     def rows(self, work_mask: np.ndarray, frame_wh: tuple[int, int]) -> list[Row]:
         """Rows of a working-resolution mask, in frame px (frame_wh = (width, height)), found above
@@ -150,14 +162,26 @@ class Pipeline:
             found = [r for r in found if strong_support(work_mask, r.points, self.threshold) >= need]
         return [r.scaled(sx, sy) for r in found]
 
-    def row_ends(self, work_mask: np.ndarray, rows: list[Row], frame: Frame) -> list[RowEnd | None] | None:
+    def green(self, bgr: np.ndarray, work_hw: tuple[int, int], scaled: np.ndarray | None = None) -> np.ndarray:
+        """(h, w) bool plant evidence at working resolution ``work_hw``: ``edge.row_ends.green_map`` of
+        the frame area-resized to it. ``scaled`` (the frame as the tile stage resized it, ``Front.scaled``)
+        is that very image when it has the working size and was area-resized (or not resized): then
+        it is reused instead of resizing the frame again (the same pixels, so the same map)."""
+        h, w = bgr.shape[:2]
+        if (scaled is not None and scaled.shape[:2] == tuple(work_hw)
+                and scale_interpolation(w, h, work_hw[1], work_hw[0]) in (None, cv2.INTER_AREA)):
+            return green_map(scaled)
+        return green_map(cv2.resize(bgr, (work_hw[1], work_hw[0]), interpolation=cv2.INTER_AREA))
+
+    def row_ends(self, work_mask: np.ndarray, rows: list[Row], frame: Frame,
+                 scaled: np.ndarray | None = None) -> list[RowEnd | None] | None:
         """Where each row's plants stop (``edge.row_ends``), or None when not looked for (end of row off,
-        no intrinsics, no rows). Uses ``frame.depth`` when the frame carries it."""
+        no intrinsics, no rows). Uses ``frame.depth`` when the frame carries it; ``scaled``: see ``green``."""
         e = self.cfg.steering.end_of_row
         if not e.enabled or frame.intrinsics is None or not rows:
             return None
         h, w = frame.bgr.shape[:2]
-        plants = plant_map(frame.bgr, (work_mask.shape[1], work_mask.shape[0])) if e.plant_evidence else None
+        plants = self.green(frame.bgr, work_mask.shape, scaled) if e.plant_evidence else None
         return find_row_ends(work_mask, rows, (w, h), _intrinsics_at(frame.intrinsics, w, h), self.cfg.steering.mount,
                              threshold=self.rows_threshold, max_gap_m=e.max_gap_m, max_range_m=e.max_range_m,
                              depth=frame.depth, plants=plants)
@@ -174,8 +198,8 @@ class Pipeline:
         w, h = check_frame(frame.bgr)  # the one check of the frame: the stages below trust it
         quality = frame_quality(frame.bgr, self.cfg.quality)
         timings["quality"] = (time.perf_counter() - start) * 1e3
-        mask = self._mask(frame.bgr, w, h, timings)
-        return Front(frame, mask, quality, timings, start)
+        mask, scaled = self._mask(frame.bgr, w, h, timings)
+        return Front(frame, mask, quality, timings, start, scaled)
 
     def finish(self, front: Front) -> Result:
         """The second half of ``process``: rows and steering (updates the steering state: call it
@@ -188,7 +212,7 @@ class Pipeline:
         if quality.verdict == "no_rows":  # a frame unfit to look at shows no rows, whatever the mask
             rows = []
         t4 = time.perf_counter()
-        ends = self.row_ends(mask, rows, frame)
+        ends = self.row_ends(mask, rows, frame, front.scaled)
         t4b = time.perf_counter()
         steer = self.steering.update(rows, (w, h), frame.intrinsics, frame.stamp_ns, note=quality.reason,
                                      degraded=quality.verdict == "degraded", row_ends=ends)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import cv2
@@ -138,11 +139,37 @@ def plant_map(bgr: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return np.clip((2 * g - r - b - 0.05) / 0.10, 0.0, 1.0).astype(np.float32)
 
 
+_GREEN_WEIGHTS = np.array([[-11.0, 19.0, -11.0]], np.float32)   # B, G, R
+
+
+def green_map(small: np.ndarray) -> np.ndarray:
+    """(h, w) bool: ``plant_map(...) >= 0.5`` of a BGR image already at working resolution, exactly.
+
+    ``plant_map >= 0.5`` means excess green ``(2G - R - B) / (B + G + R + 1) >= 0.1`` (0.05 + 0.5 x 0.10),
+    i.e. the integer test ``19 G - 11 (R + B) - 1 >= 0``. Away from 0 the integer sign decides (the
+    float32 arithmetic of ``plant_map`` is off by ~1e-6, the margin is >= 1.3e-4); the pixels where it
+    is exactly 0 take ``plant_map``'s float32 formula, so the result is bit for bit its threshold
+    (checked on all 2^24 colours: ``runs/row_ends_ab.py --exhaustive``). Several times cheaper than
+    ``plant_map``: one ``cv2.transform``, no float image.
+    """
+    # 19 G - 11 R - 11 B per pixel, saturated to 0..255 (exact: small integers): >= 2 green, 1 on the threshold
+    score = cv2.transform(small, _GREEN_WEIGHTS)
+    out = score > 1
+    tie = score == 1
+    if tie.any():  # exactly on the threshold: plant_map's own float32 arithmetic decides
+        idx = np.flatnonzero(tie)
+        px = small.reshape(-1, 3)[idx].astype(np.float32)
+        tot = px.sum(axis=1) + 1.0
+        bt, gt, rt = px[:, 0] / tot, px[:, 1] / tot, px[:, 2] / tot
+        out.reshape(-1)[idx] = np.clip((2 * gt - rt - bt - 0.05) / 0.10, 0.0, 1.0) >= 0.5
+    return out
+
+
 def find_row_end(work_mask: np.ndarray, row: Row, frame_wh: tuple[int, int], intr: Intrinsics,
                  mount: CameraMount, *, threshold: float, max_gap_m: float = 1.5, max_range_m: float = 10.0,
                  band_px: int = 3, min_run_m: float = 0.4, min_gap_m: float = 0.3,
                  depth: np.ndarray | None = None, plants: np.ndarray | None = None,
-                 plant_half_width_m: float = 0.06) -> RowEnd | None:
+                 plant_half_width_m: float = 0.06, row_bits: list[int] | None = None) -> RowEnd | None:
     """The end of one row (frame px ``row``) in a working-resolution mask; None when the row is not on the ground.
 
     Parameters
@@ -156,10 +183,13 @@ def find_row_end(work_mask: np.ndarray, row: Row, frame_wh: tuple[int, int], int
     min_run_m : the row needs this much supported length before its end, m.
     min_gap_m : empty stretches at least this long (and shorter than ``max_gap_m``) are reported as gaps, m.
     depth : (H, W) uint16 mm aligned with the frame, or None.
-    plants : (h, w) float32 0..1 vegetation at working resolution (``plant_map``), or None. The row
-        model's mask marks where a row *runs* and may carry it on into the headland (it learnt rows
-        as lines); with ``plants`` a sample is support only where there is also green within
-        ``plant_half_width_m`` of the row (m, across it on the ground).
+    plants : (h, w) float32 0..1 vegetation at working resolution (``plant_map``; green where >= 0.5),
+        or (h, w) bool (``green_map``), or their ``green_counts``, or None. The row model's mask marks
+        where a row *runs* and may carry it on into the headland (it learnt rows as lines); with
+        ``plants`` a sample is support only where there is also green within ``plant_half_width_m``
+        of the row (m, across it on the ground).
+    row_bits : ``mask_row_bits(work_mask, threshold)``, or None to compute them here (``find_row_ends``
+        computes them once for all rows).
     """
     mh, mw = work_mask.shape[:2]
     fw, fh = frame_wh
@@ -174,24 +204,21 @@ def find_row_end(work_mask: np.ndarray, row: Row, frame_wh: tuple[int, int], int
         return None
     ys, xs, dist = ys[ok], xs[ok], dist[ok]
     yi = ys.astype(int)
-    best, xs = _follow(work_mask, yi, xs, threshold, band_px)
+    sup, xs = _follow(work_mask, yi, xs, threshold, band_px, row_bits=row_bits)
     xi = np.clip(np.rint(xs).astype(int), 0, mw - 1)
-    sup = best >= threshold
-    if plants is not None and plants.shape == work_mask.shape:
+    counts = _as_counts(plants, work_mask.shape)
+    if counts is not None:
+        # green (plant_map >= 0.5) anywhere within `half` px of the row, by running counts along x
         half = np.clip(np.rint(wi.fx * plant_half_width_m / np.maximum(dist, 0.1)), 1, 25).astype(int)
-        offs = np.arange(-int(half.max()), int(half.max()) + 1)
-        cols = xi[:, None] + offs[None, :]
-        inside = (np.abs(offs)[None, :] <= half[:, None]) & (cols >= 0) & (cols < mw)
-        vals = plants[yi[:, None], np.clip(cols, 0, mw - 1)]
-        green = np.where(inside, vals, 0.0).max(axis=1)
-        sup &= green >= 0.5
+        lo, hi = np.maximum(xi - half, 0), np.minimum(xi + half, mw - 1) + 1
+        sup &= (counts[yi + 1, hi] - counts[yi, hi]) > (counts[yi + 1, lo] - counts[yi, lo])
         sup = _drop_specks(sup, dist)
     visible = float(dist.max())
     if not sup.any():
         return RowEnd(near_m=None, far_m=None, end=False, visible_m=visible)
     # walk the supported samples near -> far; the first empty stretch >= max_gap_m ends the row
     idx = np.nonzero(sup)[0]
-    d_sup = dist[idx]
+    d_sup = dist[idx].tolist()   # plain floats: the walk below is a Python loop
     gaps: list[tuple[float, float]] = []
     start = 0
     end_at: int | None = None
@@ -240,57 +267,108 @@ def find_row_end(work_mask: np.ndarray, row: Row, frame_wh: tuple[int, int], int
                   visible_m=visible)
 
 
+def green_counts(plants: np.ndarray) -> np.ndarray:
+    """(h + 1, w + 1) int32 integral image (``cv2.integral``) of the green pixels (``plants`` a bool
+    ``green_map`` or a float ``plant_map``, green where >= 0.5): pixels x0..x1-1 of row y hold
+    ``c[y+1, x1] - c[y, x1] - c[y+1, x0] + c[y, x0]`` green ones. ``find_row_ends`` computes it once
+    per frame."""
+    g = plants if plants.dtype == np.bool_ else plants >= 0.5
+    return cv2.integral(g.view(np.uint8) if g.flags.c_contiguous else np.ascontiguousarray(g).view(np.uint8))
+
+
+def _as_counts(plants: np.ndarray | None, shape: tuple[int, int]) -> np.ndarray | None:
+    """``green_counts`` of ``plants`` (a map of the mask's ``shape``, or counts already), None when absent
+    or of another size."""
+    if plants is None:
+        return None
+    if np.issubdtype(plants.dtype, np.integer) and plants.shape == (shape[0] + 1, shape[1] + 1):
+        return plants
+    return green_counts(plants) if plants.shape == tuple(shape) else None
+
+
+@lru_cache(maxsize=8)
+def _bit_sums(k: int) -> tuple[tuple[int, int], ...]:
+    """For every k-bit word: (sum of the set bits' positions, number of set bits)."""
+    return tuple((sum(j for j in range(k) if b >> j & 1), b.bit_count()) for b in range(1 << k))
+
+
+def mask_row_bits(mask: np.ndarray, threshold: float) -> list[int]:
+    """Each image row of ``mask >= threshold`` as one integer, bit x = column x (``_follow`` reads a
+    band of a row as a shift and a mask of bits). ``find_row_ends`` computes them once per frame."""
+    packed = np.packbits(mask >= threshold, axis=1, bitorder="little")
+    nb = packed.shape[1]
+    raw = packed.tobytes()
+    return [int.from_bytes(raw[i * nb:(i + 1) * nb], "little") for i in range(packed.shape[0])]
+
+
 def _follow(mask: np.ndarray, yi: np.ndarray, xs: np.ndarray, threshold: float, band_px: int,
-            max_shift_px: float = 60.0) -> tuple[np.ndarray, np.ndarray]:
-    """Walk the row near -> far: at each mask row the largest probability within ``band_px`` of the
-    polyline shifted by the offset of the support last found (the row's fit may drift off a curved
-    row far away; the offset follows the mask, at most ``max_shift_px``). Returns (best prob, x) per row."""
+            max_shift_px: float = 60.0, row_bits: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Walk the row near -> far: at each mask row the band within ``band_px`` of the polyline shifted by
+    the offset of the support last found (the row's fit may drift off a curved row far away; the
+    offset follows the mask, at most ``max_shift_px``). Returns (support: the band reaches
+    ``threshold``, x) per row.
+
+    The walk is sequential (each row's band depends on the rows before), so it runs in plain Python
+    on ``row_bits`` (``mask_row_bits``; computed here when None): a band is a shift and a mask of bits.
+    """
     w = mask.shape[1]
     n = len(yi)
-    best = [0.0] * n
-    xt = [float(x) for x in xs]
-    ylist = [int(y) for y in yi]
-    off, rate = 0.0, 0.0   # offset from the polyline, px, and its change per mask row
     lim = float(max_shift_px)
-    for i in range(n):   # plain Python on a few pixels per row: much cheaper than small numpy calls
+    words = mask_row_bits(mask, threshold) if row_bits is None else row_bits
+    rows = yi.tolist()
+    sums = _bit_sums(2 * band_px + 1)
+    sup = [False] * n
+    xt = [float(x) for x in xs]
+    off, rate = 0.0, 0.0   # offset from the polyline, px, and its change per mask row
+    nlim = -lim
+    for i in range(n):   # min/max/round of plain floats written out: the loop runs ~1000 times a frame
         x0 = xt[i]
-        pred = min(max(off + rate, -lim), lim)
+        pred = off + rate
+        if pred > lim:
+            pred = lim
+        elif pred < nlim:
+            pred = nlim
         c = int(round(x0 + pred))
-        lo, hi = max(0, c - band_px), min(w, c + band_px + 1)
+        lo = c - band_px
+        if lo < 0:
+            lo = 0
+        hi = c + band_px + 1
+        if hi > w:
+            hi = w
         xt[i] = x0 + pred
         if lo >= hi:
             rate *= 0.9
             continue
-        seg = mask[ylist[i], lo:hi].tolist()
-        b = max(seg)
-        best[i] = b
-        if b >= threshold:
-            hit = [j for j, v in enumerate(seg) if v >= threshold]
-            new = sum(hit) / len(hit) + lo - x0
+        bits = (words[rows[i]] >> lo) & ((1 << (hi - lo)) - 1)
+        if bits:
+            sup[i] = True
+            total, count = sums[bits]
+            new = total / count + lo - x0      # centre of the band's support, px from the polyline
             rate = 0.5 * rate + 0.5 * (new - off)
-            off = min(max(new, -lim), lim)
+            off = lim if new > lim else (nlim if new < nlim else new)
             xt[i] = x0 + off
         else:
             off, rate = pred, rate * 0.9
-    return np.asarray(best, np.float32), np.asarray(xt, np.float64)
+    return np.asarray(sup, np.bool_), np.asarray(xt, np.float64)
 
 
 def _drop_specks(sup: np.ndarray, dist: np.ndarray, speck_m: float = 0.08, clear_m: float = 0.5) -> np.ndarray:
     """Support with lone specks removed: a run shorter than ``speck_m`` (m along the ground) with no
     other support within ``clear_m`` on either side (a weed on the row's line, e.g. in the headland)."""
     out = sup.copy()
-    idx = np.nonzero(sup)[0]
+    idx = np.flatnonzero(sup)
     if len(idx) == 0:
         return out
-    runs = np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1)
-    for j, run in enumerate(runs):
-        a, b = dist[run[0]], dist[run[-1]]
-        if b - a >= speck_m:
-            continue
-        prev_ok = j > 0 and a - dist[runs[j - 1][-1]] < clear_m
-        next_ok = j + 1 < len(runs) and dist[runs[j + 1][0]] - b < clear_m
-        if not (prev_ok or next_ok):
-            out[run] = False
+    brk = idx[1:] - idx[:-1] > 1
+    first = idx[np.concatenate(([True], brk))]     # each run's first and last sample
+    last = idx[np.concatenate((brk, [True]))]
+    a, b = dist[first], dist[last]
+    close = a[1:] - b[:-1] < clear_m               # run j+1 starts within clear_m of run j's end
+    lone = b - a < speck_m
+    lone[1:] &= ~close
+    lone[:-1] &= ~close
+    for j in np.flatnonzero(lone).tolist():
+        out[first[j]:last[j] + 1] = False
     return out
 
 
@@ -320,10 +398,14 @@ def find_row_ends(work_mask: np.ndarray, rows: list[Row], frame_wh: tuple[int, i
     if intr is None:
         return [None] * len(rows)
     out: list[RowEnd | None] = []
+    bits = None
+    if rows:  # once for all rows
+        plants = _as_counts(plants, work_mask.shape)
+        bits = mask_row_bits(work_mask, threshold)
     for r in rows:
         try:
             out.append(find_row_end(work_mask, r, frame_wh, intr, mount, threshold=threshold, max_gap_m=max_gap_m,
-                                    max_range_m=max_range_m, depth=depth, plants=plants))
+                                    max_range_m=max_range_m, depth=depth, plants=plants, row_bits=bits))
         except (camera.CameraError, ValueError, ArithmeticError, IndexError):
             out.append(None)
     return out

@@ -134,18 +134,36 @@ def cut_tiles(bgr: np.ndarray, plan: TilePlan, out_side: int | None = None, chec
     and cut there (same tile geometry, one resize instead of two). Resizing is bilinear while the
     scale is >= 0.75 and area averaging below that (noise and thin plants alias otherwise).
     """
+    return cut_scaled(scale_frame(bgr, plan, out_side, checked), plan, out_side)
+
+
+def scale_interpolation(w: int, h: int, sw: int, sh: int) -> int | None:
+    """The cv2 interpolation ``scale_frame`` resizes a ``w`` x ``h`` frame to ``sw`` x ``sh`` px with
+    (None: no resize): bilinear down to 0.75 of the size (fast, little aliasing), area averaging for
+    stronger shrinking."""
+    if (sw, sh) == (w, h):
+        return None
+    return cv2.INTER_AREA if min(sw / w, sh / h) < 0.75 else cv2.INTER_LINEAR
+
+
+def scale_frame(bgr: np.ndarray, plan: TilePlan, out_side: int | None = None, checked: bool = False) -> np.ndarray:
+    """The frame resized to the plan's scaled size times ``out_side / plan.tile``: (sh, sw, 3) uint8
+    (the frame itself when no resize is needed). ``cut_scaled`` cuts it into tiles."""
     w, h = (int(bgr.shape[1]), int(bgr.shape[0])) if checked else check_frame(bgr)
     if (w, h) != (plan.frame_w, plan.frame_h):
         raise TilingError(f"frame is {w}x{h} but the tile plan is for {plan.frame_w}x{plan.frame_h}")
     t = plan.tile if out_side is None else int(out_side)
     k = t / plan.tile
     sw, sh = max(t, round(plan.scaled_w * k)), max(t, round(plan.scaled_h * k))
-    if (sw, sh) == (w, h):
-        scaled = bgr
-    else:
-        # bilinear down to half size (fast, little aliasing); area averaging for stronger shrinking
-        strong = min(sw / w, sh / h) < 0.75
-        scaled = cv2.resize(bgr, (sw, sh), interpolation=cv2.INTER_AREA if strong else cv2.INTER_LINEAR)
+    interp = scale_interpolation(w, h, sw, sh)
+    return bgr if interp is None else cv2.resize(bgr, (sw, sh), interpolation=interp)
+
+
+def cut_scaled(scaled: np.ndarray, plan: TilePlan, out_side: int | None = None) -> np.ndarray:
+    """Tiles (N, side, side, 3) uint8 of a frame already resized by ``scale_frame``."""
+    t = plan.tile if out_side is None else int(out_side)
+    k = t / plan.tile
+    sh, sw = scaled.shape[:2]
     out = np.empty((plan.n, t, t, 3), dtype=np.uint8)
     for i, (x, y) in enumerate(plan.offsets):
         xo, yo = min(round(x * k), sw - t), min(round(y * k), sh - t)
