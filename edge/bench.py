@@ -1,9 +1,12 @@
 """edge-bench: latency, throughput and memory of the whole pipeline on a replay, against budgets.
 
 Stages timed per frame (``time.perf_counter``, ms): ``decode`` (source read: file read and
-image decode), ``tile``, ``infer`` (preprocessing + onnxruntime), ``stitch``, ``rows``,
-``steering``, ``publish`` (messages built and put on a local Zenoh session: steering JSON,
-rows JSON, TwistStamped CDR) and ``end_to_end`` (decode start -> publish end).
+image decode), ``quality`` (the image-quality gate), ``tile``, ``infer`` (preprocessing +
+onnxruntime), ``stitch``, ``rows``, ``row_ends`` (where the plants stop: only for frames with
+intrinsics, a camera's or ``--intrinsics d435i``; 0 otherwise), ``steering``, ``publish``
+(messages built and put on a local Zenoh session: steering JSON, rows JSON, TwistStamped CDR)
+and ``end_to_end`` (decode start -> publish end). ``outside_inference_share`` = (end_to_end p50
+- infer p50) / end_to_end p50.
 
 Reported: p50/p95/p99/mean per stage and end to end, sustained frames per second (measured
 frames / wall time of the measured loop), peak RSS (``VmHWM`` from /proc/self/status, and
@@ -37,7 +40,8 @@ report holds end-to-end percentiles with and without the subscriber, their ratio
 timing only; needs the lab package, ``pip install ./lab``), runs it on the same tiles of the
 first ``--paper-frames`` frames and reports ``paper_speed_ratio`` = paper ms per frame / our ms
 per frame for the inference stage (and, in ``paper``, the same for end to end with the paper
-model swapped in).
+model swapped in, and two throughput ratios against our overlapped frames: every ratio is
+defined in ``paper.definitions``, see ``PAPER_RATIO_DEFINITIONS``).
 """
 
 from __future__ import annotations
@@ -57,7 +61,7 @@ import numpy as np
 
 from edge.stats import quantiles, rss_mb
 
-STAGES = ("decode", "tile", "infer", "stitch", "rows", "steering", "publish")
+STAGES = ("decode", "quality", "tile", "infer", "stitch", "rows", "row_ends", "steering", "publish")
 EXIT_USAGE = 2
 EXIT_BUDGET = 3
 
@@ -219,12 +223,15 @@ def _bench_publisher(cfg, listen: str = "tcp/127.0.0.1:0"):
 
 def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool = False,
               paper_frames: int = 3, progress: bool = True, overlay_subscriber: bool = False,
-              overlay_block: int = 10, overlap_frames: int = 0, profile: dict | None = None) -> dict[str, Any]:
+              overlay_block: int = 10, overlap_frames: int = 0, profile: dict | None = None,
+              intrinsics: str | None = None) -> dict[str, Any]:
     """Run the benchmark; returns the report (see module docstring). Raises BenchError.
 
     ``overlap_frames`` > 0: after the latency loop, that many frames run overlapped
     (``edge.overlap``) for the throughput figures. ``profile``: a dict that receives one
-    ``cProfile.Profile`` per stage of the measured latency loop (``edge.profiling``)."""
+    ``cProfile.Profile`` per stage of the measured latency loop (``edge.profiling``).
+    ``intrinsics="d435i"``: frames without intrinsics (image and video replays) get the nominal
+    D435i colour intrinsics of their (undecoded) size, so the row-ends stage runs as with a camera."""
     from edge.inference import ModelError
     from edge.pipeline import Pipeline
     from edge.source import BadFrame, EndOfStream, SourceError, open_source
@@ -240,6 +247,8 @@ def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool =
         raise BenchError(str(e)) from None
     if cfg.source.reduced_decode and hasattr(source, "decode_need"):
         source.decode_need = pipeline.decode_need
+    if intrinsics is not None:
+        _add_intrinsics(source, intrinsics)
     toggle = None
     if overlay_subscriber:
         from edge.overlay import SubscriberToggle
@@ -293,8 +302,8 @@ def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool =
             t3 = time.perf_counter()
             if i >= warmup:
                 times["decode"].append((t1 - t0) * 1e3)
-                for s in ("tile", "infer", "stitch", "rows", "steering"):
-                    times[s].append(result.timings_ms[s])
+                for s in ("quality", "tile", "infer", "stitch", "rows", "row_ends", "steering"):
+                    times[s].append(result.timings_ms.get(s, 0.0))
                 times["publish"].append((t3 - t2) * 1e3)
                 times["end_to_end"].append((t3 - t0) * 1e3)
                 if toggle is not None:
@@ -346,6 +355,8 @@ def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool =
         "rows_per_frame_mean": float(np.mean(rows_seen)) if rows_seen else 0.0,
         "steering_status": statuses,
     }
+    report["outside_inference_share"] = ((e2e["p50_ms"] - report["stages"]["infer"]["p50_ms"]) / e2e["p50_ms"]
+                                         if e2e["p50_ms"] > 0 else float("nan"))
     report["latency"] = {"end_to_end": e2e, "note": "one frame at a time: read start -> publish end"}
     report["throughput"] = {"serial_fps": report["fps"]}
     if overlapped is not None:
@@ -356,6 +367,26 @@ def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool =
         report["paper"] = compare_with_paper(cfg, pipeline, kept_frames, report)
         report["paper_speed_ratio"] = report["paper"]["speed_ratio_inference"]
     return report
+
+
+def _add_intrinsics(source, kind: str) -> None:
+    """Frames read without intrinsics get the nominal ``kind`` ('d435i') intrinsics of their full size."""
+    import dataclasses
+
+    from edge.camera import d435i_intrinsics
+
+    if kind != "d435i":
+        raise BenchError(f"--intrinsics: unknown camera {kind!r} (known: d435i)")
+    read = source.read
+
+    def read_with_intrinsics():
+        fr = read()
+        if fr.intrinsics is not None:
+            return fr
+        w, h = fr.source_size or fr.bgr.shape[1::-1]
+        return dataclasses.replace(fr, intrinsics=d435i_intrinsics(int(w), int(h)))
+
+    source.read = read_with_intrinsics
 
 
 def _run_overlapped(pipeline, source, send, n: int, replay: Path) -> dict[str, Any]:
@@ -412,7 +443,7 @@ def compare_with_paper(cfg, pipeline, frames: list, report: dict[str, Any]) -> d
     ours_inf = report["stages"]["infer"]["p50_ms"]
     ours_e2e = report["end_to_end"]["p50_ms"]
     paper_e2e = ours_e2e - ours_inf + paper_ms
-    return {
+    out: dict[str, Any] = {
         "model": f"U-Net 64 base channels, 5 levels, conv-BN-ReLU x2, fp32, 512x512 input ({params / 1e6:.1f} M params, random weights)",
         "params": params, "build_s": build_s, "frames": len(per_frame), "tiles_per_frame": n_tiles,
         "ms_per_frame_inference": paper_ms, "ms_per_tile": paper_ms / max(1, n_tiles),
@@ -421,6 +452,31 @@ def compare_with_paper(cfg, pipeline, frames: list, report: dict[str, Any]) -> d
         "end_to_end_ms_estimate": paper_e2e, "ours_end_to_end_ms": ours_e2e,
         "speed_ratio_end_to_end": paper_e2e / ours_e2e,
     }
+    fps = report.get("throughput", {}).get("overlapped_fps")
+    if fps and fps > 0:
+        period = 1e3 / fps
+        out.update({
+            "ours_ms_per_frame_overlapped": period,
+            "speed_ratio_throughput": paper_e2e / period,
+            "speed_ratio_throughput_paper_overlapped": paper_ms / period,
+        })
+    out["definitions"] = PAPER_RATIO_DEFINITIONS
+    return out
+
+
+PAPER_RATIO_DEFINITIONS = {
+    "speed_ratio_inference": "paper U-Net inference ms per frame / ours (p50 of the infer stage), same tiles, same run",
+    "speed_ratio_end_to_end": "(ours end_to_end p50 - ours infer p50 + paper infer ms) / ours end_to_end p50: the "
+                              "paper model swapped into our one-frame-at-a-time pipeline (latency, read start -> "
+                              "publish end) vs ours; bounded by 1 + paper infer / (ours e2e) and by how much of a "
+                              "frame is inference",
+    "speed_ratio_throughput": "end_to_end_ms_estimate (the paper model in our pipeline, one frame at a time) / "
+                              "ours_ms_per_frame_overlapped (1000 / throughput.overlapped_fps: ours in steady state, "
+                              "capture and rows beside inference); credits the overlap to ours only",
+    "speed_ratio_throughput_paper_overlapped": "paper infer ms per frame (the least period of the paper model even "
+                                               "if everything else were overlapped) / ours_ms_per_frame_overlapped",
+}
+"""What each ratio in the ``paper`` section of the bench JSON means (copied into it as ``definitions``)."""
 
 
 def check_budgets(report: dict[str, Any], budgets) -> list[str]:
@@ -464,7 +520,12 @@ def format_table(report: dict[str, Any]) -> str:
         p = report["paper"]
         lines.append(f"paper U-Net: {p['ms_per_frame_inference']:.0f} ms/frame inference ({p['ms_per_tile']:.0f} ms/tile)"
                      f" -> ours is {p['speed_ratio_inference']:.1f}x faster (inference), "
-                     f"{p['speed_ratio_end_to_end']:.1f}x end to end")
+                     f"{p['speed_ratio_end_to_end']:.1f}x end to end"
+                     + (f", {p['speed_ratio_throughput']:.1f}x throughput (overlapped; "
+                        f"{p['speed_ratio_throughput_paper_overlapped']:.1f}x vs the paper model's inference alone)"
+                        if "speed_ratio_throughput" in p else ""))
+        lines.append(f"outside inference: (end_to_end p50 - infer p50) / end_to_end p50 = "
+                     f"{report['outside_inference_share']:.3f}")
     if "overlay" in report:
         o = report["overlay"]
         lines.append(f"overlay: end to end mean {o['subscribed']['mean_ms']:.2f} ms subscribed vs "
@@ -509,6 +570,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", nargs="?", const="-", metavar="DIR",
                     help="profile each stage of the measured frames (cProfile): a table per stage on stdout; "
                          "with DIR also <stage>.pstats files there (snakeviz, flameprof, pstats)")
+    ap.add_argument("--intrinsics", choices=["d435i"],
+                    help="give replay frames without intrinsics the nominal D435i ones of their size, so the "
+                         "row-ends stage runs as with the camera")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     if args.frames < 1 or args.warmup < 0 or args.paper_frames < 1:
@@ -541,7 +605,8 @@ def main(argv: list[str] | None = None) -> int:
         report = run_bench(cfg, args.replay, args.frames, args.warmup, args.compare == "paper",
                            args.paper_frames, progress=not args.no_progress,
                            overlay_subscriber=args.overlay_subscriber, overlay_block=max(1, args.overlay_block),
-                           overlap_frames=0 if args.overlay_subscriber else overlap, profile=profile)
+                           overlap_frames=0 if args.overlay_subscriber else overlap, profile=profile,
+                           intrinsics=args.intrinsics)
     except (ConfigError, BenchError) as e:
         print(f"edge-bench: {e}", file=sys.stderr)
         return EXIT_USAGE

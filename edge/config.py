@@ -309,6 +309,7 @@ class DaemonConfig(_Strict):
     status_interval_s: float = Field(5.0, gt=0, description="STATUS= line and log summary interval, s")
     latency_window: int = Field(1000, ge=10, description="recent frames the health latency percentiles cover")
     max_frame_age_ms: float = Field(250.0, gt=0, le=5000, description="a frame older than this (monotonic time since it was read) when its command would go out is stale: a stop, never tracking, ms")
+    overlap: bool = Field(True, description="run the rows, row ends and steering of frame N and its publishing on a second thread, beside the inference of frame N+1 (edge.outbox; messages keep their order, the frame-age checks stay); False: each frame start to finish on the loop")
 
 
 class OverlayConfig(_Strict):

@@ -6,6 +6,10 @@ Threads
         camera stalls/losses become ``no_camera`` events, the source reconnects itself.
     main loop: take the latest frame, run the pipeline, fill the typed messages (frame
         number, capture time, execution times), send them; ping the systemd watchdog.
+    outbox (``daemon.overlap``, on by default): the loop runs only the pipeline's front
+        (quality, tiles, inference, stitching) and hands the rest of the frame (rows, row ends,
+        steering) and every message to one ordered thread (``edge.outbox``), so the rows of frame
+        N run beside the inference of frame N+1; messages keep the loop's order.
     zenoh: opens the session in the background (retrying); the health queryable answers
         from a Zenoh thread.
 
@@ -273,6 +277,12 @@ class Daemon:
         self.published = 0
         self.status: str = "starting"
         self.reason = ""
+        # every send under one lock; after the final stop nothing else goes out (``_closed``)
+        self._send_lock = threading.RLock()
+        self._closed = False
+        self.overlap = bool(cfg.daemon.overlap) and callable(getattr(pipeline, "front", None)) \
+            and callable(getattr(pipeline, "finish", None))
+        self._outbox = None  # edge.outbox.Outbox while run() runs with overlap
         n = cfg.daemon.latency_window
         self._latency: deque[float] = deque(maxlen=n)
         self._exec: deque[float] = deque(maxlen=n)
@@ -315,6 +325,14 @@ class Daemon:
     # -- sending ----------------------------------------------------------------------------------
     def _send(self, est: SteeringEstimate, frame: Frame | None = None, result: Result | None = None,
               received: float | None = None, status: Status | None = None, final: bool = False) -> None:
+        with self._send_lock:
+            if self._closed and not final:  # the final stop is out: it stays the last message
+                return
+            self._closed = self._closed or final
+            self._send_locked(est, frame, result, received, status, final)
+
+    def _send_locked(self, est: SteeringEstimate, frame: Frame | None, result: Result | None,
+                     received: float | None, status: Status | None, final: bool) -> None:
         now_ns = time.time_ns()
         latency = None if received is None else (time.monotonic() - received) * 1e3
         lim = self.cfg.steering
@@ -371,8 +389,81 @@ class Daemon:
         self._send(self._stop_estimate(f"stale frame: {age_s * 1e3:.0f} ms old {when} (max {limit:g} ms)"),
                    frame=item.frame, received=item.received, status="stale")
 
+    # -- the steps of a frame (on the loop, or on the outbox thread with overlap) -------------------
+    def _do(self, job: Any) -> None:
+        """Run ``job`` now (no overlap) or after everything handed to the outbox before it."""
+        if self._outbox is not None:
+            self._outbox.submit(job)
+        else:
+            job()
+
+    def _fault(self, item: Captured, e: BaseException) -> None:
+        """The stop for a frame the pipeline failed on."""
+        with self._stats_lock:
+            self.pipeline_faults += 1
+            n = self.pipeline_faults
+        if n <= 10 or n % 100 == 0:
+            log.error("frame %s (%s) failed (%d so far): %s: %s", item.frame.seq, item.frame.name,
+                      n, type(e).__name__, e)
+        self._send(self._stop_estimate(f"pipeline failed on frame {item.frame.seq}: {e}"),
+                   frame=item.frame, received=item.received, status="fault")
+
+    def _publish_result(self, item: Captured, result: Result) -> None:
+        """A processed frame's command, or a stale stop when the frame got too old meanwhile."""
+        self.processed += 1
+        age = time.monotonic() - item.received
+        if age > self.cfg.daemon.max_frame_age_ms / 1e3:  # frozen or slowed while processing: out of date
+            self._stale(item, age, "when its command was ready")
+        else:
+            self._send(result.steering, frame=item.frame, result=result, received=item.received)
+
+    def _finish(self, item: Captured, front: Any) -> None:
+        """The outbox half of a frame: rows, row ends, steering, then its message."""
+        try:
+            result = self.pipeline.finish(front)
+        except Exception as e:  # one failing frame must not stop the daemon
+            self._fault(item, e)
+        else:
+            self._publish_result(item, result)
+
+    def _frame(self, item: Captured) -> None:
+        """Process one frame taken from the slot (all of it, or its front with overlap)."""
+        if self._outbox is None:
+            try:
+                result = self.pipeline.process(item.frame)
+            except Exception as e:  # one failing frame must not stop the daemon
+                self._fault(item, e)
+            else:
+                self._publish_result(item, result)
+            return
+        try:
+            front = self.pipeline.front(item.frame)
+        except Exception as e:
+            self._outbox.submit(lambda e=e: self._fault(item, e))
+        else:
+            self._outbox.submit(lambda: self._finish(item, front))
+
+    def _camera_stop(self, reason: str) -> None:
+        self._do(lambda: self._send(self._stop_estimate(reason)))
+
     # -- the loop -----------------------------------------------------------------------------------
     def run(self) -> int:
+        """The loop (see the module docstring); with ``daemon.overlap`` it also owns the outbox."""
+        if self.overlap:
+            from edge.outbox import Outbox
+
+            self._outbox = Outbox("finish")
+        try:
+            return self._run()
+        finally:
+            if self._outbox is not None:
+                # what the loop decided goes out before the final stop (which shutdown() sends)
+                box, self._outbox = self._outbox, None
+                if not box.close(timeout=max(1.0, 4 * self.cfg.daemon.max_frame_age_ms / 1e3)):
+                    log.error("the finishing thread is still busy after the loop ended: the final stop goes "
+                              "out anyway, nothing after it")
+
+    def _run(self) -> int:
         cfg = self.cfg
         d = cfg.daemon
         tick = min(0.05, d.republish_s)
@@ -395,28 +486,14 @@ class Daemon:
             now = time.monotonic()
             if isinstance(item, Captured) and now - item.received > max_age:
                 last_frame = now
-                self._stale(item, now - item.received, "when taken")
+                age = now - item.received
+                self._do(lambda item=item, age=age: self._stale(item, age, "when taken"))
             elif isinstance(item, Captured):
                 last_frame = now
                 if camera_down:
                     log.info("camera back (frame %s) after: %s", item.frame.seq, camera_down)
                     camera_down = None
-                try:
-                    result = self.pipeline.process(item.frame)
-                except Exception as e:  # one failing frame must not stop the daemon
-                    self.pipeline_faults += 1
-                    if self.pipeline_faults <= 10 or self.pipeline_faults % 100 == 0:
-                        log.error("frame %s (%s) failed (%d so far): %s: %s", item.frame.seq, item.frame.name,
-                                  self.pipeline_faults, type(e).__name__, e)
-                    self._send(self._stop_estimate(f"pipeline failed on frame {item.frame.seq}: {e}"),
-                               frame=item.frame, received=item.received, status="fault")
-                else:
-                    self.processed += 1
-                    age = time.monotonic() - item.received
-                    if age > max_age:  # frozen or slowed while processing: its command is out of date
-                        self._stale(item, age, "when its command was ready")
-                    else:
-                        self._send(result.steering, frame=item.frame, result=result, received=item.received)
+                self._frame(item)
             elif isinstance(item, CameraEvent):
                 if item.kind == "eos":
                     log.info("replay ended after %d frames processed", self.processed)
@@ -429,15 +506,15 @@ class Daemon:
                 if camera_down is None:
                     log.warning("camera %s: %s; commanding stop", item.kind, item.reason)
                 camera_down = f"camera {item.kind}: {item.reason}"
-                self._send(self._stop_estimate(camera_down))
+                self._camera_stop(camera_down)
                 last_stop_sent = now
             elif now - max(last_frame, self.slot.last_frame_at) > stall_s and camera_down is None:
                 camera_down = f"no frame for {now - max(last_frame, self.slot.last_frame_at):.1f} s"
                 log.warning("%s; commanding stop", camera_down)
-                self._send(self._stop_estimate(camera_down))
+                self._camera_stop(camera_down)
                 last_stop_sent = now
             if camera_down and now - last_stop_sent >= d.republish_s:
-                self._send(self._stop_estimate(camera_down))
+                self._camera_stop(camera_down)
                 last_stop_sent = now
             if not ready and self.sequence > 0:
                 ready = True

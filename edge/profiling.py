@@ -3,7 +3,7 @@
 Each stage's entry point is wrapped on the objects of one bench run (never globally for other
 code: ``restore`` puts everything back), and its profiler is on only while that stage runs, so a
 table shows where *that* stage spends its time: ``decode`` (source read), ``quality``, ``tile``,
-``infer`` (preprocessing + onnxruntime), ``stitch``, ``rows``, ``steering``, ``publish``.
+``infer`` (preprocessing + onnxruntime), ``stitch``, ``rows``, ``row_ends``, ``steering``, ``publish``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-PROFILED_STAGES = ("decode", "quality", "tile", "infer", "stitch", "rows", "steering", "publish")
+PROFILED_STAGES = ("decode", "quality", "tile", "infer", "stitch", "rows", "row_ends", "steering", "publish")
 
 
 class StageProfiler:
@@ -32,8 +32,9 @@ class StageProfiler:
         self._patch_attr(pipeline.model, "predict", "infer")
         self._patch_attr(pipeline, "stitch", "stitch")
         self._patch_attr(pipeline, "rows", "rows")
+        self._patch_attr(pipeline, "row_ends", "row_ends")
         self._patch_attr(pipeline.steering, "update", "steering")
-        for name, stage in (("cut_tiles", "tile"), ("frame_quality", "quality")):
+        for name, stage in (("scale_frame", "tile"), ("cut_scaled", "tile"), ("frame_quality", "quality")):
             orig = getattr(pl, name)
             setattr(pl, name, self.wrap(stage, orig))
             self._undo.append(lambda n=name, o=orig: setattr(pl, n, o))
