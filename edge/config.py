@@ -309,7 +309,7 @@ class DaemonConfig(_Strict):
     status_interval_s: float = Field(5.0, gt=0, description="STATUS= line and log summary interval, s")
     latency_window: int = Field(1000, ge=10, description="recent frames the health latency percentiles cover")
     max_frame_age_ms: float = Field(250.0, gt=0, le=5000, description="a frame older than this (monotonic time since it was read) when its command would go out is stale: a stop, never tracking, ms")
-    overlap: bool = Field(True, description="run the rows, row ends and steering of frame N and its publishing on a second thread, beside the inference of frame N+1 (edge.outbox; messages keep their order, the frame-age checks stay); False: each frame start to finish on the loop")
+    overlap: bool = Field(False, description="run the rows, row ends and steering of frame N and its publishing on a second thread, beside the inference of frame N+1 (edge.outbox; messages keep their order, the frame-age checks stay). Off by default: on the shared 2-core development machine it gave ~1.1x frames/s but ~1.25x latency (runs/overlap_ab.py, docs/speed.md); turn it on where a core is free for it")
 
 
 class OverlayConfig(_Strict):

@@ -6,7 +6,7 @@ Threads
         camera stalls/losses become ``no_camera`` events, the source reconnects itself.
     main loop: take the latest frame, run the pipeline, fill the typed messages (frame
         number, capture time, execution times), send them; ping the systemd watchdog.
-    outbox (``daemon.overlap``, on by default): the loop runs only the pipeline's front
+    outbox (``daemon.overlap``, off by default): the loop runs only the pipeline's front
         (quality, tiles, inference, stitching) and hands the rest of the frame (rows, row ends,
         steering) and every message to one ordered thread (``edge.outbox``), so the rows of frame
         N run beside the inference of frame N+1; messages keep the loop's order.
