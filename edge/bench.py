@@ -3,7 +3,7 @@
 Stages timed per frame (``time.perf_counter``, ms): ``decode`` (source read: file read and
 image decode), ``quality`` (the image-quality gate), ``tile``, ``infer`` (preprocessing +
 onnxruntime), ``stitch``, ``rows``, ``row_ends`` (where the plants stop: only for frames with
-intrinsics, a camera's or ``--intrinsics d435i``; 0 otherwise), ``steering``, ``publish``
+intrinsics, a camera's or ``--intrinsics d435i``; ~0 otherwise), ``steering``, ``publish``
 (messages built and put on a local Zenoh session: steering JSON, rows JSON, TwistStamped CDR)
 and ``end_to_end`` (decode start -> publish end). ``outside_inference_share`` = (end_to_end p50
 - infer p50) / end_to_end p50.

@@ -199,7 +199,9 @@ class Pipeline:
         quality = frame_quality(frame.bgr, self.cfg.quality)
         timings["quality"] = (time.perf_counter() - start) * 1e3
         mask, scaled = self._mask(frame.bgr, w, h, timings)
-        return Front(frame, mask, quality, timings, start, scaled)
+        e = self.cfg.steering.end_of_row
+        keep = e.enabled and e.plant_evidence and frame.intrinsics is not None  # else row_ends will not use it
+        return Front(frame, mask, quality, timings, start, scaled if keep else None)
 
     def finish(self, front: Front) -> Result:
         """The second half of ``process``: rows and steering (updates the steering state: call it

@@ -225,23 +225,23 @@ def stitch(tile_probs: np.ndarray, plan: TilePlan, out_hw: tuple[int, int] | Non
         kx, ky = kx * s / s2, ky * s / s2
         s = s2
     ramp = min(feather, plan.overlap) * s / plan.tile if plan.n > 1 else 0.0
-    warps, wsum, covered = _stitch_geometry(plan, out_h, out_w, s, float(ramp), kx, ky)
+    warps, wsum = _stitch_geometry(plan, out_h, out_w, s, float(ramp), kx, ky)
     acc = np.zeros((out_h, out_w), np.float32)
     for p, (w, m, (r0, r1, c0, c1)) in zip(probs, warps, strict=True):
         acc[r0:r1, c0:c1] += cv2.warpAffine(p * w, m, (c1 - c0, r1 - r0), flags=cv2.INTER_LINEAR,
                                             borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
-    out = np.zeros_like(acc)
-    np.divide(acc, wsum, out=out, where=covered)
-    return out
+    covered = wsum > 1e-6
+    np.divide(acc, wsum, out=acc, where=covered)  # in place (no second canvas); uncovered pixels are 0
+    acc[~covered] = 0.0
+    return acc
 
 
 @lru_cache(maxsize=16)
 def _stitch_geometry(plan: TilePlan, out_h: int, out_w: int, s: int, ramp: float, kx: float, ky: float
-                     ) -> tuple[tuple[tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]], ...], np.ndarray,
-                                np.ndarray]:
+                     ) -> tuple[tuple[tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]], ...], np.ndarray]:
     """What ``stitch`` needs that depends on the plan only, computed once per plan and output size: per
-    tile its blend weights, warp matrix and footprint (r0, r1, c0, c1) in the output; the warped
-    weights' sum (the same every frame) and where it is > 1e-6. Arrays are read-only."""
+    tile its blend weights, warp matrix and footprint (r0, r1, c0, c1) in the output, and the warped
+    weights' sum (the same every frame). Arrays are read-only."""
     xs = sorted({o[0] for o in plan.offsets})
     ys = sorted({o[1] for o in plan.offsets})
     wsum = np.zeros((out_h, out_w), np.float32)
@@ -263,7 +263,5 @@ def _stitch_geometry(plan: TilePlan, out_h: int, out_w: int, s: int, ramp: float
                                              borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
         m.setflags(write=False)
         warps.append((w, m, (r0, r1, c0, c1)))
-    covered = wsum > 1e-6
     wsum.setflags(write=False)
-    covered.setflags(write=False)
-    return tuple(warps), wsum, covered
+    return tuple(warps), wsum

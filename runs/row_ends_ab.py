@@ -1,7 +1,7 @@
 """Row-ends stage, old vs new, interleaved frame by frame in ONE process (issue 19, item 1).
 
-    python runs/row_ends_ab.py [--base 875218d] [--replay fixtures/frames] [--extra DIR] [--rounds 3]
-                               [--full-size] [--exhaustive] [--json OUT]
+    python runs/row_ends_ab.py [--base 875218d] [--replay fixtures/frames] [--extra DIR] [--headland 30]
+                               [--rounds 3] [--full-size] [--exhaustive] [--json OUT]
 
 The old runtime is ``git archive <base> edge`` imported as ``edge_old`` (as runs/speed_ab.py does).
 Every frame (fixtures: 1280x720 JPEGs, with the fixtures' D435i intrinsics, so the stage runs; image
@@ -14,7 +14,10 @@ row-ends stage runs on the same working mask and rows, alternating:
        (int16 sign test) + ``find_row_ends`` (the walk on packed bits, green by running counts)
 
 Reported: thread CPU and wall medians per frame, and whether every RowEnd of every frame is
-identical (dataclass equality: every float the same bit for bit). ``--full-size``: frames decoded
+identical (every field equal: every float the same bit for bit). The fixtures show no row end (their
+view reaches ~4 m); ``--headland N`` adds N frames rendered in this process by ``lab.render`` (three
+fields whose rows end 5-7 m ahead, the robot driving up to the end; deterministic) where the rows do
+end in view. ``--full-size``: frames decoded
 whole (1280x720, the live camera's size) instead of reduced. ``--exhaustive``: ``green_map`` against
 ``plant_map >= 0.5`` on all 2^24 BGR colours.
 """
@@ -52,6 +55,30 @@ def exhaustive_green() -> int:
     return bad
 
 
+def render_headland(out: Path, n: int) -> list[Path]:
+    """n JPEG frames (1280x720, quality 85) of three fields whose rows end 6, 5 and 7 m on, the camera
+    driving from 0 m to 0.5 m before the end (lab.render, seeds 0-2)."""
+    import cv2
+
+    from edge.camera import d435i_intrinsics
+    from lab.render import CRDLD_MOUNT, Field, FieldParams, FieldRenderer, Pose
+
+    out.mkdir(parents=True, exist_ok=True)
+    intr = d435i_intrinsics(1280, 720)
+    files: list[Path] = []
+    per = max(1, -(-n // 3))
+    for seed, end in ((0, 6.0), (1, 5.0), (2, 7.0)):
+        r = FieldRenderer(Field(FieldParams(row_end_s=end), seed=seed), intr, CRDLD_MOUNT)
+        for s in np.linspace(0.0, end - 0.5, per):
+            if len(files) == n:
+                break
+            p = out / f"h{len(files):04d}.jpg"
+            cv2.imwrite(str(p), r.render(Pose(float(s), 0.02, 0.03), frame=len(files)).bgr,
+                        [cv2.IMWRITE_JPEG_QUALITY, 85])
+            files.append(p)
+    return files
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--base", default="875218d", help="git revision of the old runtime")
@@ -59,6 +86,7 @@ def main() -> int:
     ap.add_argument("--extra", type=Path, action="append", default=[],
                     help="more image folders (frames taken as 16:9 D435i views; first --extra-n images)")
     ap.add_argument("--extra-n", type=int, default=60)
+    ap.add_argument("--headland", type=int, default=30, help="frames rendered with the rows ending in view")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--full-size", action="store_true", help="decode frames whole (no reduced decode)")
     ap.add_argument("--exhaustive", action="store_true", help="green_map vs plant_map on all 2^24 colours")
@@ -76,6 +104,8 @@ def main() -> int:
     from edge.source import Frame, decode_image
 
     files = sorted(p for p in args.replay.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
+    if args.headland > 0:
+        files += render_headland(tmp / "headland", args.headland)
     for d in args.extra:
         files += sorted(p for p in d.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png"))[:args.extra_n]
     po, pn = opl.Pipeline(OConfig()), npl.Pipeline(Config())
