@@ -80,6 +80,10 @@ def main() -> int:
     ap.add_argument("--replay", type=Path, default=ROOT / "fixtures" / "frames")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--intrinsics", action="store_true",
+                    help="end to end: frames carry the fixtures' D435i intrinsics (the row-ends stage runs, as "
+                         "with a camera)")
+    ap.add_argument("--skip-parts", action="store_true", help="only the end-to-end comparison")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="speed-ab-"))
     old_package(args.base, tmp)
@@ -103,63 +107,68 @@ def main() -> int:
     po, pn = opl.Pipeline(OConfig()), npl.Pipeline(Config())
     report: dict = {"base": args.base, "frames": len(files), "rounds": args.rounds, "load_1min_start": __import__("os").getloadavg()[0]}
 
-    # rows on the same working masks
-    frames_full = [nsrc.decode_image(d, p.name) for d, p in zip(datas, files, strict=True)]
-    masks = [pn.mask(b) for b in frames_full]
-    thr = pn.rows_threshold
-    cfg_o, cfg_n = OConfig().rows, Config().rows
-    n_diff, worst = same_rows([o_extract(m, cfg_o, thr) for m in masks], [n_extract(m, cfg_n, thr) for m in masks])
-    t = ab(lambda m: o_extract(m, cfg_o, thr), lambda m: n_extract(m, cfg_n, thr), masks, args.rounds)
-    report["rows"] = {"old_cpu_ms": med(t["a_cpu"]), "new_cpu_ms": med(t["b_cpu"]), "old_wall_ms": med(t["a_wall"]),
-                      "new_wall_ms": med(t["b_wall"]), "frames_with_different_rows": n_diff, "max_abs_diff": worst}
+    if not args.skip_parts:
+        # rows on the same working masks
+        frames_full = [nsrc.decode_image(d, p.name) for d, p in zip(datas, files, strict=True)]
+        masks = [pn.mask(b) for b in frames_full]
+        thr = pn.rows_threshold
+        cfg_o, cfg_n = OConfig().rows, Config().rows
+        n_diff, worst = same_rows([o_extract(m, cfg_o, thr) for m in masks], [n_extract(m, cfg_n, thr) for m in masks])
+        t = ab(lambda m: o_extract(m, cfg_o, thr), lambda m: n_extract(m, cfg_n, thr), masks, args.rounds)
+        report["rows"] = {"old_cpu_ms": med(t["a_cpu"]), "new_cpu_ms": med(t["b_cpu"]), "old_wall_ms": med(t["a_wall"]),
+                          "new_wall_ms": med(t["b_wall"]), "frames_with_different_rows": n_diff, "max_abs_diff": worst}
 
-    # preprocessing
-    tiles = [cut_tiles(b, pn.plan(b.shape[1], b.shape[0]), out_side=pn.model.input_size) for b in frames_full]
-    size = pn.model.input_size
-    ident = all(np.array_equal(oinf.preprocess(x, size), ninf.preprocess(x, size)) for x in tiles)
-    buf = [None]
+        # preprocessing
+        tiles = [cut_tiles(b, pn.plan(b.shape[1], b.shape[0]), out_side=pn.model.input_size) for b in frames_full]
+        size = pn.model.input_size
+        ident = all(np.array_equal(oinf.preprocess(x, size), ninf.preprocess(x, size)) for x in tiles)
+        buf = [None]
 
-    def new_pre(x):
-        buf[0] = ninf.preprocess_into(x, size, buf[0])
+        def new_pre(x):
+            buf[0] = ninf.preprocess_into(x, size, buf[0])
 
-    t = ab(lambda x: oinf.preprocess(x, size), new_pre, tiles, args.rounds)
-    report["preprocess"] = {"old_cpu_ms": med(t["a_cpu"]), "new_cpu_ms": med(t["b_cpu"]), "bit_identical": bool(ident)}
+        t = ab(lambda x: oinf.preprocess(x, size), new_pre, tiles, args.rounds)
+        report["preprocess"] = {"old_cpu_ms": med(t["a_cpu"]), "new_cpu_ms": med(t["b_cpu"]), "bit_identical": bool(ident)}
 
-    # decode (+ the resize to the model's tiles, which a reduced decode makes cheaper)
-    def dec_old(d):
-        b = osrc.decode_image(d, "f")
-        opl.cut_tiles(b, po.plan(b.shape[1], b.shape[0]), out_side=size)
+        # decode (+ the resize to the model's tiles, which a reduced decode makes cheaper)
+        def dec_old(d):
+            b = osrc.decode_image(d, "f")
+            opl.cut_tiles(b, po.plan(b.shape[1], b.shape[0]), out_side=size)
 
-    def dec_new(d):
-        b = nsrc.decode_image(d, "f", need=pn.decode_need)
-        cut_tiles(b, pn.plan(b.shape[1], b.shape[0]), out_side=size)
+        def dec_new(d):
+            b = nsrc.decode_image(d, "f", need=pn.decode_need)
+            cut_tiles(b, pn.plan(b.shape[1], b.shape[0]), out_side=size)
 
-    t = ab(dec_old, dec_new, datas, args.rounds)
-    report["decode_and_tile"] = {"old_cpu_ms": med(t["a_cpu"]), "new_cpu_ms": med(t["b_cpu"]),
-                                 "old_wall_ms": med(t["a_wall"]), "new_wall_ms": med(t["b_wall"])}
+        t = ab(dec_old, dec_new, datas, args.rounds)
+        report["decode_and_tile"] = {"old_cpu_ms": med(t["a_cpu"]), "new_cpu_ms": med(t["b_cpu"]),
+                                     "old_wall_ms": med(t["a_wall"]), "new_wall_ms": med(t["b_wall"])}
 
     # end to end: decode + process, old runtime vs new runtime, alternating per frame
-    stages = ("decode", "quality", "tile", "infer", "stitch", "rows", "steering")
+    stages = ("decode", "quality", "tile", "infer", "stitch", "rows", "row_ends", "steering")
+    from edge.camera import d435i_intrinsics
+
+    intr = d435i_intrinsics(1280, 720) if args.intrinsics else None
+    report["intrinsics"] = bool(args.intrinsics)
     per = {k: {s: [] for s in (*stages, "end_to_end")} for k in ("old", "new")}
     for r in range(args.rounds):
         for i, d in enumerate(datas):
             for k in (("old", "new") if (r + i) % 2 == 0 else ("new", "old")):
                 t0 = time.perf_counter()
-                if k == "old":
-                    bgr = osrc.decode_image(d, files[i].name)
-                    fr = osrc.Frame(seq=i, stamp_ns=i * 33_333_333, bgr=bgr, name=files[i].name)
+                if k == "old":  # a base with reduced decoding (after ff195fa) decodes as it would run
+                    bgr = osrc.decode_image(d, files[i].name, need=getattr(po, "decode_need", None))
+                    fr = osrc.Frame(seq=i, stamp_ns=i * 33_333_333, bgr=bgr, name=files[i].name, intrinsics=intr)
                     t1 = time.perf_counter()
                     res = po.process(fr)
                 else:
                     bgr = nsrc.decode_image(d, files[i].name, need=pn.decode_need)
-                    fr = Frame(seq=i, stamp_ns=i * 33_333_333, bgr=bgr, name=files[i].name)
+                    fr = Frame(seq=i, stamp_ns=i * 33_333_333, bgr=bgr, name=files[i].name, intrinsics=intr)
                     t1 = time.perf_counter()
                     res = pn.process(fr)
                 t2 = time.perf_counter()
                 per[k]["decode"].append(t1 - t0)
                 per[k]["end_to_end"].append(t2 - t0)
                 for s in stages[1:]:
-                    per[k][s].append(res.timings_ms[s] / 1e3)
+                    per[k][s].append(res.timings_ms.get(s, 0.0) / 1e3)
     e2e = {}
     for k in per:
         p50 = {s: med(v) for s, v in per[k].items()}
@@ -170,14 +179,9 @@ def main() -> int:
 
     print(f"interleaved old ({args.base}) vs new, {len(files)} frames x {args.rounds} rounds, "
           f"load {report['load_1min_start']:.1f} -> {report['load_1min_end']:.1f}")
-    r = report["rows"]
-    print(f"rows        cpu {r['old_cpu_ms']:.2f} -> {r['new_cpu_ms']:.2f} ms ({r['new_cpu_ms'] / r['old_cpu_ms']:.2f}x)"
-          f"   frames with different rows {r['frames_with_different_rows']}, max |diff| {r['max_abs_diff']:.2g}")
-    r = report["preprocess"]
-    print(f"preprocess  cpu {r['old_cpu_ms']:.2f} -> {r['new_cpu_ms']:.2f} ms ({r['new_cpu_ms'] / r['old_cpu_ms']:.2f}x)"
-          f"   bit-identical {r['bit_identical']}")
-    r = report["decode_and_tile"]
-    print(f"decode+tile cpu {r['old_cpu_ms']:.2f} -> {r['new_cpu_ms']:.2f} ms ({r['new_cpu_ms'] / r['old_cpu_ms']:.2f}x)")
+    r = report.get("rows")
+    if r is not None:
+        print_parts(report)
     print(f"{'stage p50 ms':<14}{'old':>9}{'new':>9}{'new/old':>9}")
     for s in (*stages, "end_to_end", "overhead_share"):
         o, n = e2e["old"][s], e2e["new"][s]
@@ -186,6 +190,17 @@ def main() -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=2) + "\n")
     return 0
+
+
+def print_parts(report: dict) -> None:
+    r = report["rows"]
+    print(f"rows        cpu {r['old_cpu_ms']:.2f} -> {r['new_cpu_ms']:.2f} ms ({r['new_cpu_ms'] / r['old_cpu_ms']:.2f}x)"
+          f"   frames with different rows {r['frames_with_different_rows']}, max |diff| {r['max_abs_diff']:.2g}")
+    r = report["preprocess"]
+    print(f"preprocess  cpu {r['old_cpu_ms']:.2f} -> {r['new_cpu_ms']:.2f} ms ({r['new_cpu_ms'] / r['old_cpu_ms']:.2f}x)"
+          f"   bit-identical {r['bit_identical']}")
+    r = report["decode_and_tile"]
+    print(f"decode+tile cpu {r['old_cpu_ms']:.2f} -> {r['new_cpu_ms']:.2f} ms ({r['new_cpu_ms'] / r['old_cpu_ms']:.2f}x)")
 
 
 if __name__ == "__main__":
