@@ -225,11 +225,15 @@ def stitch(tile_probs: np.ndarray, plan: TilePlan, out_hw: tuple[int, int] | Non
         kx, ky = kx * s / s2, ky * s / s2
         s = s2
     ramp = min(feather, plan.overlap) * s / plan.tile if plan.n > 1 else 0.0
-    warps, wsum = _stitch_geometry(plan, out_h, out_w, s, float(ramp), kx, ky)
     acc = np.zeros((out_h, out_w), np.float32)
-    for p, (w, m, (r0, r1, c0, c1)) in zip(probs, warps, strict=True):
-        acc[r0:r1, c0:c1] += cv2.warpAffine(p * w, m, (c1 - c0, r1 - r0), flags=cv2.INTER_LINEAR,
+    wsum = np.zeros((out_h, out_w), np.float32)  # per frame, not cached: peak memory as before
+    for p, (w, m, (r0, r1, c0, c1)) in zip(probs, _stitch_geometry(plan, out_h, out_w, s, float(ramp), kx, ky),
+                                           strict=True):
+        size = (c1 - c0, r1 - r0)
+        acc[r0:r1, c0:c1] += cv2.warpAffine(p * w, m, size, flags=cv2.INTER_LINEAR,
                                             borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+        wsum[r0:r1, c0:c1] += cv2.warpAffine(w, m, size, flags=cv2.INTER_LINEAR,
+                                             borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
     covered = wsum > 1e-6
     np.divide(acc, wsum, out=acc, where=covered)  # in place (no second canvas); uncovered pixels are 0
     acc[~covered] = 0.0
@@ -238,16 +242,15 @@ def stitch(tile_probs: np.ndarray, plan: TilePlan, out_hw: tuple[int, int] | Non
 
 @lru_cache(maxsize=16)
 def _stitch_geometry(plan: TilePlan, out_h: int, out_w: int, s: int, ramp: float, kx: float, ky: float
-                     ) -> tuple[tuple[tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]], ...], np.ndarray]:
-    """What ``stitch`` needs that depends on the plan only, computed once per plan and output size: per
-    tile its blend weights, warp matrix and footprint (r0, r1, c0, c1) in the output, and the warped
-    weights' sum (the same every frame). Arrays are read-only."""
+                     ) -> tuple[tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]], ...]:
+    """What ``stitch`` needs per tile that depends on the plan only, once per plan and output size: the
+    tile's blend weights (contiguous), its warp matrix and its footprint (r0, r1, c0, c1) in the
+    output. Small arrays, read-only."""
     xs = sorted({o[0] for o in plan.offsets})
     ys = sorted({o[1] for o in plan.offsets})
-    wsum = np.zeros((out_h, out_w), np.float32)
     warps = []
     for x0, y0 in plan.offsets:
-        w = _ramp_weights(s, ramp, x0 != xs[0], x0 != xs[-1], y0 != ys[0], y0 != ys[-1])
+        w = np.ascontiguousarray(_ramp_weights(s, ramp, x0 != xs[0], x0 != xs[-1], y0 != ys[0], y0 != ys[-1]))
         # pixel-centre mapping: (u + 0.5) * k + offset_out = x_out + 0.5
         ox = x0 * out_w / plan.scaled_w
         oy = y0 * out_h / plan.scaled_h
@@ -259,9 +262,6 @@ def _stitch_geometry(plan: TilePlan, out_h: int, out_w: int, s: int, ramp: float
         r1 = min(out_h, math.ceil(oy + s * ky) + 1)
         m[0, 2] -= c0
         m[1, 2] -= r0
-        wsum[r0:r1, c0:c1] += cv2.warpAffine(np.ascontiguousarray(w), m, (c1 - c0, r1 - r0), flags=cv2.INTER_LINEAR,
-                                             borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
         m.setflags(write=False)
         warps.append((w, m, (r0, r1, c0, c1)))
-    wsum.setflags(write=False)
-    return tuple(warps), wsum
+    return tuple(warps)

@@ -35,7 +35,7 @@ def main() -> int:
     from edge.pipeline import Pipeline
     from edge.source import Frame, decode_image
 
-    base = Config()
+    base = Config.model_validate({"steering": {"mount": {"height_m": 0.6, "pitch_deg": 25.0}}})  # the fixtures' camera mount
     pinned = base.model_copy(update={"model": base.model.model_copy(update={"thread_affinity": args.affinity})})
     pipes = {"default": Pipeline(base), "pinned": Pipeline(pinned)}
     files = sorted(p for p in args.replay.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png"))

@@ -73,7 +73,7 @@ def main() -> int:
             return Frame(seq=self.seq, stamp_ns=time.time_ns(), bgr=images[self.seq % len(images)],
                          intrinsics=intr, name=f"cam:{self.seq}")
 
-    base = Config()
+    base = Config.model_validate({"steering": {"mount": {"height_m": 0.6, "pitch_deg": 25.0}}})  # the fixtures' camera mount
     pipeline = None
     blocks: list[dict] = []
     load0 = os.getloadavg()[0]

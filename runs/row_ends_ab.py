@@ -4,8 +4,8 @@
                                [--rounds 3] [--full-size] [--exhaustive] [--json OUT]
 
 The old runtime is ``git archive <base> edge`` imported as ``edge_old`` (as runs/speed_ab.py does).
-Every frame (fixtures: 1280x720 JPEGs, with the fixtures' D435i intrinsics, so the stage runs; image
-replays carry no intrinsics and skip it) goes once through the NEW pipeline's front and rows; then the
+Every frame (fixtures: 1280x720 JPEGs, with the fixtures' D435i intrinsics and camera mount, 0.6 m
+high and 25 deg down, so the stage runs; image replays carry no intrinsics and skip it) goes once through the NEW pipeline's front and rows; then the
 row-ends stage runs on the same working mask and rows, alternating:
 
   old  ``edge_old`` ``Pipeline.row_ends``: ``plant_map`` (the frame area-resized to the working size,
@@ -108,7 +108,8 @@ def main() -> int:
         files += render_headland(tmp / "headland", args.headland)
     for d in args.extra:
         files += sorted(p for p in d.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png"))[:args.extra_n]
-    po, pn = opl.Pipeline(OConfig()), npl.Pipeline(Config())
+    mount = {"steering": {"mount": {"height_m": 0.6, "pitch_deg": 25.0}}}  # the fixtures' and the renders' camera: 0.6 m high, 25 deg down
+    po, pn = opl.Pipeline(OConfig.model_validate(mount)), npl.Pipeline(Config.model_validate(mount))
     report: dict = {"base": args.base, "frames": len(files), "rounds": args.rounds, "full_size": args.full_size,
                     "load_1min_start": os.getloadavg()[0]}
     items = []

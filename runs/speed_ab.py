@@ -104,7 +104,9 @@ def main() -> int:
 
     files = sorted(p for p in args.replay.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
     datas = [p.read_bytes() for p in files]
-    po, pn = opl.Pipeline(OConfig()), npl.Pipeline(Config())
+    # with --intrinsics, the fixtures' camera mount too (0.6 m high, 25 deg down)
+    mount = {"steering": {"mount": {"height_m": 0.6, "pitch_deg": 25.0}}} if args.intrinsics else {}
+    po, pn = opl.Pipeline(OConfig.model_validate(mount)), npl.Pipeline(Config.model_validate(mount))
     report: dict = {"base": args.base, "frames": len(files), "rounds": args.rounds, "load_1min_start": __import__("os").getloadavg()[0]}
 
     if not args.skip_parts:
