@@ -134,18 +134,36 @@ def cut_tiles(bgr: np.ndarray, plan: TilePlan, out_side: int | None = None, chec
     and cut there (same tile geometry, one resize instead of two). Resizing is bilinear while the
     scale is >= 0.75 and area averaging below that (noise and thin plants alias otherwise).
     """
+    return cut_scaled(scale_frame(bgr, plan, out_side, checked), plan, out_side)
+
+
+def scale_interpolation(w: int, h: int, sw: int, sh: int) -> int | None:
+    """The cv2 interpolation ``scale_frame`` resizes a ``w`` x ``h`` frame to ``sw`` x ``sh`` px with
+    (None: no resize): bilinear down to 0.75 of the size (fast, little aliasing), area averaging for
+    stronger shrinking."""
+    if (sw, sh) == (w, h):
+        return None
+    return cv2.INTER_AREA if min(sw / w, sh / h) < 0.75 else cv2.INTER_LINEAR
+
+
+def scale_frame(bgr: np.ndarray, plan: TilePlan, out_side: int | None = None, checked: bool = False) -> np.ndarray:
+    """The frame resized to the plan's scaled size times ``out_side / plan.tile``: (sh, sw, 3) uint8
+    (the frame itself when no resize is needed). ``cut_scaled`` cuts it into tiles."""
     w, h = (int(bgr.shape[1]), int(bgr.shape[0])) if checked else check_frame(bgr)
     if (w, h) != (plan.frame_w, plan.frame_h):
         raise TilingError(f"frame is {w}x{h} but the tile plan is for {plan.frame_w}x{plan.frame_h}")
     t = plan.tile if out_side is None else int(out_side)
     k = t / plan.tile
     sw, sh = max(t, round(plan.scaled_w * k)), max(t, round(plan.scaled_h * k))
-    if (sw, sh) == (w, h):
-        scaled = bgr
-    else:
-        # bilinear down to half size (fast, little aliasing); area averaging for stronger shrinking
-        strong = min(sw / w, sh / h) < 0.75
-        scaled = cv2.resize(bgr, (sw, sh), interpolation=cv2.INTER_AREA if strong else cv2.INTER_LINEAR)
+    interp = scale_interpolation(w, h, sw, sh)
+    return bgr if interp is None else cv2.resize(bgr, (sw, sh), interpolation=interp)
+
+
+def cut_scaled(scaled: np.ndarray, plan: TilePlan, out_side: int | None = None) -> np.ndarray:
+    """Tiles (N, side, side, 3) uint8 of a frame already resized by ``scale_frame``."""
+    t = plan.tile if out_side is None else int(out_side)
+    k = t / plan.tile
+    sh, sw = scaled.shape[:2]
     out = np.empty((plan.n, t, t, 3), dtype=np.uint8)
     for i, (x, y) in enumerate(plan.offsets):
         xo, yo = min(round(x * k), sw - t), min(round(y * k), sh - t)
@@ -207,12 +225,32 @@ def stitch(tile_probs: np.ndarray, plan: TilePlan, out_hw: tuple[int, int] | Non
         kx, ky = kx * s / s2, ky * s / s2
         s = s2
     ramp = min(feather, plan.overlap) * s / plan.tile if plan.n > 1 else 0.0
+    acc = np.zeros((out_h, out_w), np.float32)
+    wsum = np.zeros((out_h, out_w), np.float32)  # per frame, not cached: peak memory as before
+    for p, (w, m, (r0, r1, c0, c1)) in zip(probs, _stitch_geometry(plan, out_h, out_w, s, float(ramp), kx, ky),
+                                           strict=True):
+        size = (c1 - c0, r1 - r0)
+        acc[r0:r1, c0:c1] += cv2.warpAffine(p * w, m, size, flags=cv2.INTER_LINEAR,
+                                            borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+        wsum[r0:r1, c0:c1] += cv2.warpAffine(w, m, size, flags=cv2.INTER_LINEAR,
+                                             borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+    covered = wsum > 1e-6
+    np.divide(acc, wsum, out=acc, where=covered)  # in place (no second canvas); uncovered pixels are 0
+    acc[~covered] = 0.0
+    return acc
+
+
+@lru_cache(maxsize=16)
+def _stitch_geometry(plan: TilePlan, out_h: int, out_w: int, s: int, ramp: float, kx: float, ky: float
+                     ) -> tuple[tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]], ...]:
+    """What ``stitch`` needs per tile that depends on the plan only, once per plan and output size: the
+    tile's blend weights (contiguous), its warp matrix and its footprint (r0, r1, c0, c1) in the
+    output. Small arrays, read-only."""
     xs = sorted({o[0] for o in plan.offsets})
     ys = sorted({o[1] for o in plan.offsets})
-    acc = np.zeros((out_h, out_w), np.float32)
-    wsum = np.zeros((out_h, out_w), np.float32)
-    for p, (x0, y0) in zip(probs, plan.offsets, strict=True):
-        w = _ramp_weights(s, float(ramp), x0 != xs[0], x0 != xs[-1], y0 != ys[0], y0 != ys[-1])
+    warps = []
+    for x0, y0 in plan.offsets:
+        w = np.ascontiguousarray(_ramp_weights(s, ramp, x0 != xs[0], x0 != xs[-1], y0 != ys[0], y0 != ys[-1]))
         # pixel-centre mapping: (u + 0.5) * k + offset_out = x_out + 0.5
         ox = x0 * out_w / plan.scaled_w
         oy = y0 * out_h / plan.scaled_h
@@ -224,11 +262,6 @@ def stitch(tile_probs: np.ndarray, plan: TilePlan, out_hw: tuple[int, int] | Non
         r1 = min(out_h, math.ceil(oy + s * ky) + 1)
         m[0, 2] -= c0
         m[1, 2] -= r0
-        size = (c1 - c0, r1 - r0)
-        acc[r0:r1, c0:c1] += cv2.warpAffine(p * w, m, size, flags=cv2.INTER_LINEAR,
-                                            borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
-        wsum[r0:r1, c0:c1] += cv2.warpAffine(np.ascontiguousarray(w), m, size, flags=cv2.INTER_LINEAR,
-                                             borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
-    out = np.zeros_like(acc)
-    np.divide(acc, wsum, out=out, where=wsum > 1e-6)
-    return out
+        m.setflags(write=False)
+        warps.append((w, m, (r0, r1, c0, c1)))
+    return tuple(warps)
