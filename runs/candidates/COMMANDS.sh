@@ -1,0 +1,19 @@
+#!/bin/bash
+# Issue 15 candidates (not shipped): how each was made and scored. Run from the repository root with the
+# venv active; the extra training data as in runs/gen1/COMMAND.txt. Measured 2026-12-15 06:28-07:17 UTC
+# on the shared 2-core machine (load 5-12), commit a9ba0e0 + the runtime of 7d3105a.
+set -e
+# runs/gen1/final.pt holds the weights of the runs/gen1/last.pt (epoch 12) the averages were made from.
+# the weight averages (edge-soup: WiSE-FT, BN re-estimated on 512 augmented CRDLD train + pseudo-label views)
+edge-soup runs/ctx4/best.pt runs/gen1/final.pt --alpha 0.5 --out /work/cand/soup50/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+edge-soup runs/ctx4/best.pt runs/gen1/final.pt --alpha 0.7 --out /work/cand/soup70/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+# each candidate: export (INT8), val, suite   (CK = runs/gen1/final.pt or /work/cand/soupNN/run/best.pt)
+for pair in "gen1 runs/gen1/final.pt" "soup50 /work/cand/soup50/run/best.pt" "soup70 /work/cand/soup70/run/best.pt"; do
+  set -- $pair; d=/work/cand/$1
+  edge-export $2 --out $d/models --calib ../shared/crdld/unlabelled/image --val ../shared/crdld/val --val-limit 20 --name $1
+  edge-eval ../shared/crdld/val --model $d/models/croprow_unet_int8.onnx --mode tiles --out $d/eval-val --no-progress
+  edge-suite ../shared/crdld/val --out $d/suite --limit 20 --rendered 20 --render-dir /work/data/suite-render \
+    --model $d/models/croprow_unet_int8.onnx --no-progress
+done
+python3 runs/candidates/compare.py runs/suite-shipped/suite.json runs/candidates/{gen1,soup50,soup70}/suite/suite.json
+python runs/candidates/infer_ab.py edge/models/croprow_unet_int8.onnx /work/cand/{gen1,soup50,soup70}/models/croprow_unet_int8.onnx

@@ -1,0 +1,44 @@
+"""Model CRDA per edge-suite condition, side by side, with the classical baseline of the first report.
+
+    python runs/candidates/compare.py runs/suite-shipped/suite.json runs/candidates/*/suite/suite.json
+
+"fails" counts the conditions that miss issue 15's suite targets: below the baseline's CRDA, below
+0.65, or greyscale below 0.70. Then the mean and minimum CRDA over the conditions made from real val
+images and over the rendered sets.
+"""
+
+import json
+import sys
+
+import numpy as np
+
+
+def crda_table(summary: dict) -> dict[str, tuple[float | None, float | None]]:
+    out = {}
+    for c in summary["conditions"]:
+        m = list(c["methods"].values())
+        out[c["condition"]] = (m[0].get("crda"), m[-1].get("crda"))
+    return out
+
+
+def main(paths: list[str]) -> None:
+    tables = [crda_table(json.load(open(p))) for p in paths]
+    names = [p.split("/")[-3] if p.split("/")[-2] == "suite" else p.split("/")[-2] for p in paths]
+    print("condition".ljust(22), " ".join(n[:12].rjust(12) for n in names), "  baseline")
+    fails = [0] * len(tables)
+    for cond, (_, base) in tables[0].items():
+        vals = [t.get(cond, (None, None))[0] for t in tables]
+        for i, v in enumerate(vals):
+            if v is not None and (v < base or v < 0.65 or (cond == "greyscale" and v < 0.70)):
+                fails[i] += 1
+        print(cond.ljust(22), " ".join(f"{v:12.3f}" if v is not None else "n/a".rjust(12) for v in vals), f"  {base:.3f}")
+    print("fails".ljust(22), " ".join(f"{f:12d}" for f in fails))
+    for n, t in zip(names, tables, strict=True):
+        real = [v[0] for k, v in t.items() if not k.startswith("render:")]
+        ren = [v[0] for k, v in t.items() if k.startswith("render:")]
+        print(f"{n[:12].ljust(12)} real-image conditions: mean {np.mean(real):.4f} min {min(real):.3f};"
+              f" rendered: mean {np.mean(ren):.4f} min {min(ren):.3f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
