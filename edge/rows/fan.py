@@ -15,11 +15,10 @@ from edge.rows.row import Row
 def half_max_span(profile: np.ndarray, k: int) -> tuple[int, int]:
     """(lo, hi) indices of the run around peak ``k`` where ``profile`` stays >= half its value."""
     half = 0.5 * profile[k]
-    lo, hi = k, k
-    while lo > 0 and profile[lo - 1] >= half:
-        lo -= 1
-    while hi < profile.size - 1 and profile[hi + 1] >= half:
-        hi += 1
+    below = np.flatnonzero(profile[:k] < half)  # vectorised walk: the nearest drops below half on each side
+    lo = int(below[-1]) + 1 if below.size else 0
+    below = np.flatnonzero(profile[k + 1:] < half)
+    hi = k + int(below[0]) if below.size else profile.size - 1
     return lo, hi
 
 def _line_ab(r: Row) -> tuple[float, float]:
