@@ -48,7 +48,7 @@ class _Models:
 
 def _assign(px: np.ndarray, pu: np.ndarray, m: _Models, tol: float, hw: int,
             ps: np.ndarray | None = None, dir_tol_deg: float = 90.0, absorb: float | None = None,
-            quad: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            quad: bool = False, ps_angle: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest model of each point within tol px (perpendicular, approx.), -1 if none; whether a
     second model is also within tol (ambiguous points, e.g. near the vanishing point); the distance.
     With point directions ``ps`` (dx/dy, NaN = unknown), a point whose direction differs from the
@@ -60,7 +60,8 @@ def _assign(px: np.ndarray, pu: np.ndarray, m: _Models, tol: float, hw: int,
     x, slope = m.x(pu)
     d = np.abs(px[None, :] - x) / np.sqrt(1.0 + (slope / hw) ** 2)
     if ps is not None and dir_tol_deg < 90.0:
-        dang = np.abs(np.arctan(ps)[None, :] - np.arctan(slope / hw))
+        # ps_angle: arctan(ps) when the caller has it (the same every refit round)
+        dang = np.abs((np.arctan(ps) if ps_angle is None else ps_angle)[None, :] - np.arctan(slope / hw))
         d = np.where(dang <= math.radians(dir_tol_deg), d, np.inf)  # no direction (specks): no row
     best = np.argmin(d, axis=0)
     cols = np.arange(n)
@@ -238,6 +239,7 @@ def _refine(pts: Centres, init: _Models, tol: float, cfg: RowsConfig, grid: Work
     absorb = cfg.absorb_share if cfg.absorb_share < 1.0 else None
     stages = [(False, n_it)] + ([(True, max(2, n_it - 1))] if cfg.allow_curves else [])
     last_use, last_k = np.full(px.shape[0], -1), 0
+    ps_angle = None if ps is None else np.arctan(ps)  # once, not every round
     for curves, n_st in stages:
         if curves:
             # bend any row? (quadratic fits to the straight rows' points); if none would, stay straight
@@ -250,7 +252,7 @@ def _refine(pts: Centres, init: _Models, tol: float, cfg: RowsConfig, grid: Work
                 # before the fit, so the survivor (more points x longer support) gathers all its points
                 m = _merge_duplicates(m, m.n * (m.hi - m.lo), tol)
             owner, amb, _ = _assign(px, pu, m, band, hw, ps, cfg.dir_tol_deg,
-                                    absorb=absorb if it == 0 else None, quad=curves)
+                                    absorb=absorb if it == 0 else None, quad=curves, ps_angle=ps_angle)
             k = len(m)
             inner = np.where(edge, -1, owner)
             clean = np.where(amb, -1, inner)
