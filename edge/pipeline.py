@@ -21,6 +21,7 @@ from edge.evidence import Quality, frame_quality, strong_support
 from edge.inference import RowModel
 from edge.row_ends import RowEnd, find_row_ends, green_map
 from edge.rows import Row, extract_rows
+from edge.rows.frame import to_frame
 from edge.source import Frame
 from edge.steering import SteeringEstimate, SteeringEstimator, _intrinsics_at
 from edge.tiling import (
@@ -155,12 +156,12 @@ class Pipeline:
     def rows(self, work_mask: np.ndarray, frame_wh: tuple[int, int]) -> list[Row]:
         """Rows of a working-resolution mask, in frame px (frame_wh = (width, height)), found above
         ``rows_threshold``."""
-        sx, sy = frame_wh[0] / work_mask.shape[1], frame_wh[1] / work_mask.shape[0]
         found = extract_rows(work_mask, self.cfg.rows, threshold=self.rows_threshold)
         need = self.cfg.rows.min_strong_support
         if need > 0:  # evidence: the mask must reach the model threshold itself along the row
             found = [r for r in found if strong_support(work_mask, r.points, self.threshold) >= need]
-        return [r.scaled(sx, sy) for r in found]
+        # to the frame's px, rows on the mask's borders still on the frame's (edge.rows.frame)
+        return [to_frame(r, work_mask.shape[:2], frame_wh) for r in found]
 
     def green(self, bgr: np.ndarray, work_hw: tuple[int, int], scaled: np.ndarray | None = None) -> np.ndarray:
         """(h, w) bool plant evidence at working resolution ``work_hw``: ``edge.row_ends.green_map`` of

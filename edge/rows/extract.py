@@ -80,8 +80,13 @@ def extract_rows(mask: np.ndarray, cfg: RowsConfig | None = None, threshold: flo
     if cfg.centres == "skeleton":
         lines = _hough_candidates(_points_image(px, py, hw, ww), votes, cfg.max_candidates, cfg.max_angle_deg)
     else:
-        lines = _hough_directed(px, py, slope, votes, cfg.max_candidates, cfg.max_angle_deg,
-                                cfg.hough_dir_tol_deg)
+        # votes on a coarser grid (rho cells of 1 / hs working px; still one point per px of row length,
+        # so the same vote threshold); the fits stay at full size
+        hs = float(cfg.hough_scale)
+        lines = _hough_directed(px * hs if hs != 1.0 else px, py * hs if hs != 1.0 else py, slope, votes,
+                                cfg.max_candidates, cfg.max_angle_deg, cfg.hough_dir_tol_deg)
+        if hs != 1.0 and lines.shape[0]:
+            lines[:, 0] /= hs
         # the filled-in points served the votes; fits use the run centres (as accurate, less work)
         px, py, slope, pu = px[:n_c], py[:n_c], slope[:n_c], pu[:n_c]
     if lines.shape[0] == 0:

@@ -74,7 +74,7 @@ def _fan_rows(strength: np.ndarray, near_mask: np.ndarray, vp: tuple[float, floa
     """Rows among the lines through the vanishing point, working px.
 
     Every line through ``vp`` that reaches the image between ``fan_top_frac`` x hw and the bottom is
-    scored by the mean mask strength along it (bilinear, 2 px steps; the line must be visible for
+    scored by the mean mask strength along it (bilinear, ``fan_step_px`` steps; the line must be visible for
     ``min_length_frac`` of the height); the local maxima of at least ``fan_min_score`` x threshold,
     strongest first and ``fan_min_sep_frac`` of the width apart at 3/4 of the height, are the rows
     (sub-pixel by a parabola through the peak).  A row runs from its near border to its far border,
@@ -87,7 +87,8 @@ def _fan_rows(strength: np.ndarray, near_mask: np.ndarray, vp: tuple[float, floa
     hw, ww, px, py = grid.hw, grid.ww, pts.px, pts.py
     xv, yv = vp
     y_top = max(cfg.fan_top_frac * hw, yv + 0.1 * hw)
-    ys = np.arange(math.ceil(y_top), hw, 2.0)
+    step = float(cfg.fan_step_px)
+    ys = np.arange(math.ceil(y_top), hw, step)
     if ys.size < 4:
         return []
     depth = (hw - 1.0) - yv
@@ -100,7 +101,7 @@ def _fan_rows(strength: np.ndarray, near_mask: np.ndarray, vp: tuple[float, floa
     xg = xb.astype(np.float32)[:, None] * (1.0 - t).astype(np.float32)[None, :] + np.float32(xv) * t.astype(np.float32)[None, :]
     inside = (xg >= 0.0) & (xg <= ww - 1.0)
     nvis = np.count_nonzero(inside, axis=1)
-    long_enough = nvis * 2.0 >= cfg.min_length_frac * hw
+    long_enough = nvis * step >= cfg.min_length_frac * hw
     score = np.zeros(xb.size)
     # early exit: a line visible for too short a stretch scores 0, so only the others are sampled
     use = np.flatnonzero(long_enough)
