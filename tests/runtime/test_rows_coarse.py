@@ -41,10 +41,11 @@ def test_coarse_steps_find_the_same_rows(xs, vp, seed):
 
 
 def test_the_defaults():
-    """fan lines every 4th image row (measured: the same accuracy); the Hough at full size (a coarser
-    Hough lost row precision on val, docs/speed.md)."""
+    """The previous arithmetic by default: fan lines every other image row (every 4th measured the same
+    accuracy but moves single fan peaks; the closed-loop grid was run with 2) and the Hough at full size
+    (a coarser Hough lost row precision on val, docs/speed.md)."""
     c = RowsConfig()
-    assert (c.hough_scale, c.fan_step_px) == (1.0, 4.0)
+    assert (c.hough_scale, c.fan_step_px) == (1.0, 2.0)
 
 
 def test_full_resolution_settings_are_the_old_algorithm():
