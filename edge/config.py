@@ -202,6 +202,10 @@ class SteeringConfig(_Strict):
     row_match_frac: float = Field(0.3, gt=0, lt=0.5, description="own-row tracking: a row within this share of the row spacing of the expected position is that row")
     infer_max_s: float = Field(3.0, ge=0, description="own-row tracking: the longest the own row is inferred from neighbours before the nearest row is taken again, s")
     max_own_offset_frac: float = Field(0.6, ge=0.5, description="own-row tracking: an own row farther than this share of the row spacing from the robot is let go (the robot is nearer another row)")
+    gain_ref_speed_m_s: float = Field(0.0, ge=0, le=MAX_SPEED_M_S, description="ground model: > 0 scales k_heading and k_lateral by speed_m_s / this speed (the gains are then those at this speed; the path then converges over the same distance at any speed, as pure pursuit does); 0: the gains as given")
+    latency_compensation: bool = Field(True, description="ground model: carry the row estimate forward by the robot's own commands over the time from frame capture to the command taking effect (the frame's age plus actuation_delay_s), and carry the smoothed estimate across frames the same way (edge.motion)")
+    actuation_delay_s: float = Field(0.0, ge=0, le=0.5, description="latency compensation: time from the command going out to the wheels acting on it, s (added to the frame's age)")
+    max_horizon_s: float = Field(0.5, ge=0, le=2.0, description="latency compensation: the longest the estimate is carried forward, s (a longer age is clipped to it)")
     mount: CameraMount = CameraMount()
     end_of_row: EndOfRowConfig = EndOfRowConfig()
 

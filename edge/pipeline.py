@@ -162,9 +162,10 @@ class Pipeline:
                              threshold=self.rows_threshold, max_gap_m=e.max_gap_m, max_range_m=e.max_range_m,
                              depth=frame.depth, plants=plants)
 
-    def process(self, frame: Frame) -> Result:
-        """Run every stage on one frame (rows in frame px, steering updated)."""
-        return self.finish(self.front(frame))
+    def process(self, frame: Frame, age_s: float | None = None) -> Result:
+        """Run every stage on one frame (rows in frame px, steering updated). ``age_s``: the frame's
+        age when its command goes out, s (steering latency compensation); None: the time this call took."""
+        return self.finish(self.front(frame), age_s)
 
     def front(self, frame: Frame) -> Front:
         """The first half of ``process``: quality, tiles, inference and stitching (no state is
@@ -177,7 +178,7 @@ class Pipeline:
         mask = self._mask(frame.bgr, w, h, timings)
         return Front(frame, mask, quality, timings, start)
 
-    def finish(self, front: Front) -> Result:
+    def finish(self, front: Front, age_s: float | None = None) -> Result:
         """The second half of ``process``: rows and steering (updates the steering state: call it
         in frame order, from one thread)."""
         frame, mask, quality, timings, start = front.frame, front.mask, front.quality, front.timings, front.start
@@ -191,7 +192,8 @@ class Pipeline:
         ends = self.row_ends(mask, rows, frame)
         t4b = time.perf_counter()
         steer = self.steering.update(rows, (w, h), frame.intrinsics, frame.stamp_ns, note=quality.reason,
-                                     degraded=quality.verdict == "degraded", row_ends=ends)
+                                     degraded=quality.verdict == "degraded", row_ends=ends,
+                                     age_s=time.perf_counter() - start if age_s is None else age_s)
         t5 = time.perf_counter()
         timings["rows"], timings["row_ends"] = (t4 - t3) * 1e3, (t4b - t4) * 1e3
         timings["steering"] = (t5 - t4b) * 1e3

@@ -28,13 +28,25 @@ Errors
     its two rows.
 
 Controller (ROS convention: + yaw rate = turn left)
-    With a ground model:  ``yaw = k_heading * heading_error_rad + k_lateral * lateral_offset_m``.
+    With a ground model:  ``yaw = g * (k_heading * heading_error_rad + k_lateral * lateral_offset_m)``,
+    ``g = speed_m_s / gain_ref_speed_m_s`` (1 when that is 0), the errors latency-compensated.
     Image only:           ``yaw = -k_heading * radians(heading_error_deg)
                                  - k_lateral_image * lateral_offset_px / (width / 2)``
     (the image errors have the opposite sign to the ground ones), clipped to ``±max_yaw_rate``.
     Both errors are smoothed by an EMA (weight ``smoothing`` on the previous value) that is
     reset when no rows are seen and when the target jumps by more than
     ``reset_jump_frac`` of the image width (e.g. the nearest row switches).
+
+Latency compensation (ground model, ``latency_compensation``; ``edge.motion``)
+    A frame's command acts ``horizon = age_s + actuation_delay_s`` after the frame was taken
+    (``age_s``: the frame's age when its command goes out, from the caller; clipped to
+    ``max_horizon_s``), and the robot keeps moving under its earlier commands meanwhile. Each
+    command is logged with the time it takes effect (stamp + horizon); the smoothed ground
+    estimate of the previous frame is carried to this frame's stamp along the logged motion before
+    it is blended (the EMA then lags the measurement noise only, not the robot's own turning), and
+    the yaw command is computed from the estimate carried on to stamp + horizon.
+    ``heading_error_rad``/``lateral_offset_m`` stay the (smoothed) values at the frame's stamp;
+    ``horizon_s`` says how far the command looked ahead. Image-only errors are not compensated.
 
 Safety
     No rows -> status ``no_rows``, yaw rate 0 at once (never delayed by smoothing); once no
@@ -54,6 +66,7 @@ import numpy as np
 
 from edge.config import SteeringConfig
 from edge.end_of_row import EndOfRow, EndOfRowStatus
+from edge.motion import CommandLog, move_line
 from edge.row_ends import RowEnd, field_end
 
 if TYPE_CHECKING:
@@ -88,6 +101,7 @@ class SteeringEstimate:
     row_end_confidence: float = 0.0  # 0..1
     row_end_source: str = "none"     # 'image' | 'depth' | 'dead_reckoning' | 'none'
     reentry: tuple[float, float, float] | None = None  # next row's entry (x m, y m, heading rad), robot frame
+    horizon_s: float = 0.0           # s the ground estimate was carried forward for the command (latency compensation)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -162,11 +176,15 @@ class SteeringEstimator:
         self._spacing: float | None = None         # row spacing in that unit
         self._spacing_misses = 0
         self._inferred_since: int | None = None    # stamp_ns of the first frame inferring the own row
+        self._ema_t: float | None = None           # s, the stamp the ground EMA refers to
+        self._cmds = CommandLog()                  # commands sent, by the time they take effect
+        self._horizon = 0.0                        # s, this frame's look-ahead
         self.end_of_row = EndOfRow(self.cfg.end_of_row)
 
     def reset(self) -> None:
         """Forget everything learnt from earlier frames (a new stream or an unrelated image)."""
         self._forget_target()
+        self._cmds.clear()
         self.end_of_row.reset()
         self._unit = self._spacing = None
         self._spacing_misses = 0
@@ -323,7 +341,7 @@ class SteeringEstimator:
     # -- main entry -----------------------------------------------------------------------------
     def update(self, rows: list[Row], image_size: tuple[int, int], intrinsics: Intrinsics | None = None,
                stamp_ns: int = 0, note: str = "", degraded: bool = False,
-               row_ends: list[RowEnd | None] | None = None) -> SteeringEstimate:
+               row_ends: list[RowEnd | None] | None = None, age_s: float | None = None) -> SteeringEstimate:
         """Steering for one frame, with its end-of-row state (``edge.end_of_row``).
 
         rows : rows in frame px (any order; rows with a non-finite angle or x_bottom are ignored).
@@ -334,9 +352,16 @@ class SteeringEstimator:
         degraded : the frame is usable but doubtful: the status is at best ``degraded``.
         row_ends : ``edge.row_ends.find_row_ends`` of ``rows`` (same order), or None: no end is looked for
             this frame (the end-of-row state then runs on the commanded speed alone).
+        age_s : the frame's age when this command goes out (capture to publish), s; None: 0. With
+            ``actuation_delay_s`` it sets the latency compensation's horizon.
         """
+        cfg = self.cfg
+        age = float(age_s) if age_s is not None and math.isfinite(age_s) and age_s > 0 else 0.0
+        self._horizon = min(age + cfg.actuation_delay_s, cfg.max_horizon_s) if cfg.latency_compensation else 0.0
         est = self._update(rows, image_size, intrinsics, stamp_ns, note, degraded, row_ends)
-        self.end_of_row.commanded(0.0 if est.stop else est.linear_speed, 0.0 if est.stop else est.yaw_rate)
+        v, w = (0.0, 0.0) if est.stop else (est.linear_speed, est.yaw_rate)
+        self.end_of_row.commanded(v, w)
+        self._cmds.add(stamp_ns / 1e9 + self._horizon, v, w)
         return est
 
     def _with_end(self, est: SteeringEstimate, eor: EndOfRowStatus) -> SteeringEstimate:
@@ -394,17 +419,28 @@ class SteeringEstimator:
         if ground is not None:
             raw["rad"], raw["m"] = ground[0], ground[1]
         a = cfg.smoothing
+        t_s = stamp_ns / 1e9
         if self._ema is None or set(self._ema) != set(raw):
             self._ema = dict(raw)
         else:
-            self._ema = {k: a * self._ema[k] + (1 - a) * v for k, v in raw.items()}
+            prev = dict(self._ema)
+            if "rad" in prev and cfg.latency_compensation and self._ema_t is not None:
+                prev["rad"], prev["m"] = move_line(prev["rad"], prev["m"], self._cmds.motion(self._ema_t, t_s))
+            self._ema = {k: a * prev[k] + (1 - a) * v for k, v in raw.items()}
+        self._ema_t = t_s
         sm = self._ema
 
+        horizon = 0.0
         if ground is not None:
-            yaw = cfg.k_heading * sm["rad"] + cfg.k_lateral * sm["m"]
+            h_c, l_c = sm["rad"], sm["m"]
+            if self._horizon > 0:
+                horizon = self._horizon
+                h_c, l_c = move_line(h_c, l_c, self._cmds.motion(t_s, t_s + horizon))
+            g = cfg.speed_m_s / cfg.gain_ref_speed_m_s if cfg.gain_ref_speed_m_s > 0 else 1.0
+            yaw = g * (cfg.k_heading * h_c + cfg.k_lateral * l_c)
         else:
             yaw = -cfg.k_heading * math.radians(sm["deg"]) - cfg.k_lateral_image * sm["px"] / (w / 2.0)
-        yaw = float(np.clip(yaw, -cfg.max_yaw_rate, cfg.max_yaw_rate))
+        yaw = float(np.clip(yaw, -cfg.max_yaw_rate, cfg.max_yaw_rate)) if math.isfinite(yaw) else 0.0
 
         if conf < cfg.min_confidence:
             status = "degraded"
@@ -427,7 +463,7 @@ class SteeringEstimator:
             heading_error_rad=sm.get("rad"), lateral_offset_m=sm.get("m"),
             yaw_rate=yaw, tracked=kind, rows_seen=len(rows), stop=False,
             linear_speed=cfg.speed_m_s, stamp_ns=stamp_ns, target_x_bottom=x_bottom,
-            target_rows=tuple(targets),
+            target_rows=tuple(targets), horizon_s=horizon,
         ), eor)
 
     def _no_rows(self, stamp_ns: int, note: str = "", hold: bool = False) -> SteeringEstimate:

@@ -128,7 +128,7 @@ class _OracleStages:
         self.renderer = renderer
         self.steering = SteeringEstimator(cfg.steering)
 
-    def process(self, frame: Frame, pose: Pose) -> tuple[SteeringEstimate, float]:
+    def process(self, frame: Frame, pose: Pose, age_s: float | None = None) -> tuple[SteeringEstimate, float]:
         t0 = time.perf_counter()
         h, w = frame.bgr.shape[:2]
         mask = row_mask(self.renderer.truth(pose)).astype(np.float32) / 255.0
@@ -141,7 +141,8 @@ class _OracleStages:
         if e.enabled and rows and frame.intrinsics is not None:
             ends = find_row_ends(work, rows, (w, h), frame.intrinsics, self.cfg.steering.mount, threshold=0.5,
                                  max_gap_m=e.max_gap_m, max_range_m=e.max_range_m, depth=frame.depth)
-        est = self.steering.update(rows, (w, h), frame.intrinsics, frame.stamp_ns, row_ends=ends)
+        est = self.steering.update(rows, (w, h), frame.intrinsics, frame.stamp_ns, row_ends=ends,
+                                   age_s=time.perf_counter() - t0 if age_s is None else age_s)
         return est, (time.perf_counter() - t0) * 1e3
 
 
@@ -245,10 +246,12 @@ def simulate(params: FieldParams, cfg: Config, sim: SimSettings, pipeline=None,
         render_ms.append((time.perf_counter() - t_r) * 1e3)
         depth = ground_depth_mm(intr, sim.mount, pitch, roll) if sim.depth else None
         frame = Frame(seq=seq, stamp_ns=int(round(t * 1e9)), bgr=bgr, depth=depth, intrinsics=intr, name=f"sim#{seq}")
+        # the steering is told the frame's age at its command: the fixed latency, else its own time
+        age_s = None if sim.latency_ms is None else sim.latency_ms / 1e3
         if sim.oracle:
-            est, measured = stages.process(frame, pose)
+            est, measured = stages.process(frame, pose, age_s)
         else:
-            res = pipeline.process(frame)
+            res = pipeline.process(frame, age_s)
             est, measured = res.steering, float(res.timings_ms["total"])
         latency = measured if sim.latency_ms is None else sim.latency_ms
         steps.append(Step(t=t, s_m=s_now - s_start, x=pose.x, y=pose.y, yaw=pose.yaw, cross_track_m=xte,
