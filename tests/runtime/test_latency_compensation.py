@@ -133,11 +133,12 @@ def test_smoothing_carries_the_previous_estimate_along_the_commanded_motion():
 
 def test_speed_scaled_gains():
     row = [line_row(0.02, 0.01)]
-    base = steer(speed_m_s=2.0).update(row, (W, H), INTR, 0)
+    base = steer(speed_m_s=2.0, gain_ref_speed_m_s=0.0).update(row, (W, H), INTR, 0)
     scaled = steer(speed_m_s=2.0, gain_ref_speed_m_s=1.0).update(row, (W, H), INTR, 0)
     assert scaled.yaw_rate == pytest.approx(2.0 * base.yaw_rate, rel=1e-9)
+    assert steer(speed_m_s=2.0).update(row, (W, H), INTR, 0).yaw_rate == pytest.approx(scaled.yaw_rate)  # the default
     same = steer(speed_m_s=1.0, gain_ref_speed_m_s=1.0).update(row, (W, H), INTR, 0)
-    assert same.yaw_rate == pytest.approx(steer(speed_m_s=1.0).update(row, (W, H), INTR, 0).yaw_rate, rel=1e-9)
+    assert same.yaw_rate == pytest.approx(steer(speed_m_s=1.0, gain_ref_speed_m_s=0.0).update(row, (W, H), INTR, 0).yaw_rate, rel=1e-9)
 
 
 def test_bounds_and_no_steering_without_evidence():
