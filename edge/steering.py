@@ -52,7 +52,10 @@ Safety
     No rows -> status ``no_rows``, yaw rate 0 at once (never delayed by smoothing); once no
     rows have been seen for ``stop_after_s`` (or none since start) the estimate carries
     ``stop=True`` (linear speed 0, yaw rate 0) and ``reason`` says why. ``no_camera`` always
-    stops.
+    stops. Once the row end is confirmed and nearer than ``end_of_row.hold_course_m`` (or
+    passed), a frame with rows keeps the yaw rate of the last command before that point (rows
+    that short give no heading; the model draws them on into the headland); no rows still
+    means yaw 0.
 """
 
 from __future__ import annotations
@@ -179,12 +182,15 @@ class SteeringEstimator:
         self._ema_t: float | None = None           # s, the stamp the ground EMA refers to
         self._cmds = CommandLog()                  # commands sent, by the time they take effect
         self._horizon = 0.0                        # s, this frame's look-ahead
+        self._last_yaw = 0.0                       # rad/s, the last command's yaw rate
+        self._held_yaw: float | None = None        # rad/s, held near the row end (end_of_row.hold_course_m)
         self.end_of_row = EndOfRow(self.cfg.end_of_row)
 
     def reset(self) -> None:
         """Forget everything learnt from earlier frames (a new stream or an unrelated image)."""
         self._forget_target()
         self._cmds.clear()
+        self._last_yaw, self._held_yaw = 0.0, None
         self.end_of_row.reset()
         self._unit = self._spacing = None
         self._spacing_misses = 0
@@ -360,6 +366,7 @@ class SteeringEstimator:
         self._horizon = min(age + cfg.actuation_delay_s, cfg.max_horizon_s) if cfg.latency_compensation else 0.0
         est = self._update(rows, image_size, intrinsics, stamp_ns, note, degraded, row_ends)
         v, w = (0.0, 0.0) if est.stop else (est.linear_speed, est.yaw_rate)
+        self._last_yaw = w
         self.end_of_row.commanded(v, w)
         self._cmds.add(stamp_ns / 1e9 + self._horizon, v, w)
         return est
@@ -370,6 +377,16 @@ class SteeringEstimator:
         est.row_end_confidence, est.row_end_source, est.reentry = eor.confidence, eor.source, eor.reentry
         if eor.state != "in_row" and eor.reason:
             est.reason = "; ".join(x for x in (eor.reason, est.reason) if x)
+        hold = self.cfg.end_of_row.hold_course_m
+        near = eor.state != "in_row" and eor.distance_m is not None and eor.distance_m < hold
+        if near and est.status in ("tracking", "degraded") and not eor.stop:
+            if self._held_yaw is None:  # the last command before the hold, from rows still long enough
+                self._held_yaw = self._last_yaw
+            est.yaw_rate = self._held_yaw
+            est.reason = "; ".join(x for x in (f"row end {eor.distance_m:.2f} m ahead (under {hold:g} m): "
+                                               "yaw rate held", est.reason) if x)
+        elif not near:
+            self._held_yaw = None
         if eor.stop:
             est.stop, est.linear_speed, est.yaw_rate = True, 0.0, 0.0
         return est

@@ -9,8 +9,9 @@ while read -r name args; do
   [ -z "$name" ] && continue
   [ -f "runs/sim/$name.json" ] && continue
   t0=$(date +%s)
-  nice -n 10 edge-sim $args --json "runs/sim/$name.json" --quiet > "/tmp/eor/$name.out" 2>&1
+  rev=$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- edge lab || echo +dirty)
+  nice -n 10 python -m lab.sim $args --json "runs/sim/$name.json" --quiet > "/tmp/eor/$name.out" 2>&1  # = edge-sim
   rc=$?
   check=$( [ -f "runs/sim/$name.json" ] && nice -n 10 python runs/sim/eor_check.py "runs/sim/$name.json" 2>&1 | tail -1)
-  echo "$name rc=$rc wall_s=$(( $(date +%s) - t0 )) edge-sim $args --json runs/sim/$name.json :: $check :: $(grep -v Warning "/tmp/eor/$name.out" | tail -2 | tr '\n' ' ')" >> runs/sim/eor-runs.log
+  echo "$name rc=$rc wall_s=$(( $(date +%s) - t0 )) commit=$rev edge-sim $args --json runs/sim/$name.json :: $check :: $(grep -v Warning "/tmp/eor/$name.out" | tail -2 | tr '\n' ' ')" >> runs/sim/eor-runs.log
 done < "$1"
