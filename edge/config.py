@@ -180,7 +180,7 @@ class EndOfRowConfig(_Strict):
     max_range_m: float = Field(9.0, gt=1, le=30, description="row ends farther ahead than this are not trusted, m")
     min_confidence: float = Field(0.2, ge=0, le=1, description="row ends below this confidence are ignored")
     blind_max_m: float = Field(2.5, ge=0, le=10, description="once the end is confirmed and nearer than this, rows may vanish from view: the robot holds its course to the stop point instead of the no-rows stop, m")
-    hold_course_m: float = Field(1.5, ge=0, le=10, description="once the end is confirmed and nearer than this (or passed), the yaw rate is held at the last command before it instead of following the rows: near their end the rows are too short for a heading and the model draws them on into the headland, m (0: off)")
+    hold_course_m: float = Field(1.5, ge=0, le=10, description="once the end is confirmed and nearer than this (or passed), the yaw rate is held at the median command of the 2 s before it instead of following the rows: near their end the rows are too short for a heading and the model draws them on into the headland, m (0: off)")
     stop_lead_s: float | None = Field(None, ge=0, le=2, description="command latency the stop is issued ahead of, s (None: one frame interval, measured)")
     reentry_side: Literal["left", "right"] = Field("left", description="the side of the next row to enter, published as the re-entry point")
     plant_evidence: bool = Field(True, description="a row's plants must also be green in the image (excess green), not only in the row mask: the model draws rows on into the headland")

@@ -53,15 +53,16 @@ Safety
     rows have been seen for ``stop_after_s`` (or none since start) the estimate carries
     ``stop=True`` (linear speed 0, yaw rate 0) and ``reason`` says why. ``no_camera`` always
     stops. Once the row end is confirmed and nearer than ``end_of_row.hold_course_m`` (or
-    passed), a frame with rows keeps the yaw rate of the last command before that point (rows
-    that short give no heading; the model draws them on into the headland); no rows still
-    means yaw 0.
+    passed), a frame with rows keeps the yaw rate of the commands before that point (their
+    median over ``HOLD_WINDOW_S``; rows that short give no heading, and the model draws them on
+    into the headland); no rows still means yaw 0.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -78,6 +79,9 @@ if TYPE_CHECKING:
     from edge.types import Intrinsics
 
 STATUSES = ("tracking", "degraded", "no_rows", "no_camera")
+HOLD_WINDOW_S = 2.0
+"""Near the row end the held yaw rate is the median of the commands of this many seconds before (the
+last ones already see the row shorten: on a 30 m curve they were up to 3x the curve's yaw rate)."""
 
 
 @dataclass
@@ -182,7 +186,7 @@ class SteeringEstimator:
         self._ema_t: float | None = None           # s, the stamp the ground EMA refers to
         self._cmds = CommandLog()                  # commands sent, by the time they take effect
         self._horizon = 0.0                        # s, this frame's look-ahead
-        self._last_yaw = 0.0                       # rad/s, the last command's yaw rate
+        self._recent_yaw: deque[tuple[float, float]] = deque(maxlen=256)  # (stamp s, yaw rad/s) of row-following commands
         self._held_yaw: float | None = None        # rad/s, held near the row end (end_of_row.hold_course_m)
         self.end_of_row = EndOfRow(self.cfg.end_of_row)
 
@@ -190,7 +194,8 @@ class SteeringEstimator:
         """Forget everything learnt from earlier frames (a new stream or an unrelated image)."""
         self._forget_target()
         self._cmds.clear()
-        self._last_yaw, self._held_yaw = 0.0, None
+        self._recent_yaw.clear()
+        self._held_yaw = None
         self.end_of_row.reset()
         self._unit = self._spacing = None
         self._spacing_misses = 0
@@ -366,7 +371,8 @@ class SteeringEstimator:
         self._horizon = min(age + cfg.actuation_delay_s, cfg.max_horizon_s) if cfg.latency_compensation else 0.0
         est = self._update(rows, image_size, intrinsics, stamp_ns, note, degraded, row_ends)
         v, w = (0.0, 0.0) if est.stop else (est.linear_speed, est.yaw_rate)
-        self._last_yaw = w
+        if self._held_yaw is None and est.status in ("tracking", "degraded") and not est.stop:
+            self._recent_yaw.append((stamp_ns / 1e9, w))
         self.end_of_row.commanded(v, w)
         self._cmds.add(stamp_ns / 1e9 + self._horizon, v, w)
         return est
@@ -380,8 +386,10 @@ class SteeringEstimator:
         hold = self.cfg.end_of_row.hold_course_m
         near = eor.state != "in_row" and eor.distance_m is not None and eor.distance_m < hold
         if near and est.status in ("tracking", "degraded") and not eor.stop:
-            if self._held_yaw is None:  # the last command before the hold, from rows still long enough
-                self._held_yaw = self._last_yaw
+            if self._held_yaw is None:  # the commands before the hold, from rows still long enough
+                t = est.stamp_ns / 1e9
+                recent = [w for ts, w in self._recent_yaw if t - HOLD_WINDOW_S <= ts < t]
+                self._held_yaw = float(np.median(recent)) if recent else 0.0
             est.yaw_rate = self._held_yaw
             est.reason = "; ".join(x for x in (f"row end {eor.distance_m:.2f} m ahead (under {hold:g} m): "
                                                "yaw rate held", est.reason) if x)

@@ -53,11 +53,26 @@ def test_near_the_end_the_yaw_rate_is_held_whatever_the_rows_say():
     out = [est.update(good, (W, H), INTR, i * S // 5) for i in range(4)]
     held = out[-1].yaw_rate                                           # d = 2.0: still following the rows
     assert held == pytest.approx(out[0].yaw_rate, rel=1e-6) and held > 0
+    assert all("held" not in e.reason for e in out)
     for i in range(4, 9):                                             # d < 1.5 m (and past the end)
         e = est.update(bogus, (W, H), INTR, i * S // 5)
         assert e.yaw_rate == held and "yaw rate held" in e.reason and not e.stop
     plain = SteeringEstimator(SteeringConfig(mount=MOUNT, smoothing=0.0))
     assert plain.update(bogus, (W, H), INTR, 0).yaw_rate == pytest.approx(0.6)  # what the rows alone would do
+
+
+def test_the_held_yaw_rate_is_the_median_of_the_last_2_s():
+    """The last frames before the hold already see the row shorten: one outlier does not set the hold."""
+    states = [EndOfRowStatus()] * 12 + [approaching(1.4)] * 3
+    est = scripted(states)
+    yaws = []
+    for i in range(11):                                               # 2.2 s of a steady row
+        yaws.append(est.update([ground_row(0.0, 2.0)], (W, H), INTR, i * S // 5).yaw_rate)
+    last = est.update([ground_row(0.1, 15.0)], (W, H), INTR, 11 * S // 5)  # the row shortening
+    assert last.yaw_rate > 3 * yaws[0]
+    for i in range(12, 15):
+        e = est.update([ground_row(0.1, 15.0)], (W, H), INTR, i * S // 5)
+        assert e.yaw_rate == pytest.approx(yaws[0], rel=1e-6)          # the median of the 10 frames within 2 s
 
 
 def test_no_rows_near_the_end_is_still_yaw_zero_and_the_stop_wins():
