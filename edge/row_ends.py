@@ -350,10 +350,11 @@ def field_end(rows: list[Row], ends: list[RowEnd | None], tracked: Row | None, i
         return FieldEnd(seen=False, continues=False, ends=tuple(ends))
     by_id = {id(r): e for r, e in zip(rows, ends, strict=True)}
     own = by_id.get(id(tracked)) if tracked is not None else None
-    cand = [e for e in ends if e is not None and e.end and (e.best_m is not None) and e.best_confidence >= min_confidence]
+    cand = [e for e in ends if e is not None and e.end and e.best_m is not None and math.isfinite(e.best_m)
+            and e.best_confidence >= min_confidence]
     continuing = [e for e in ends if e is not None and not e.end and e.far_m is not None]
     reentry = _reentry(rows, ends, tracked, intr, mount, reentry_side)
-    if own is not None and own.end and own.best_m is not None and own.best_confidence >= min_confidence:
+    if own is not None and any(e is own for e in cand):
         ref = own.best_m
     elif own is None and cand:
         ref = float(np.median([e.best_m for e in cand]))
@@ -363,6 +364,8 @@ def field_end(rows: list[Row], ends: list[RowEnd | None], tracked: Row | None, i
                         ends=tuple(ends))
     agree = [e for e in cand if abs(e.best_m - ref) <= agree_m]
     veto = [e for e in continuing if e.far_m is not None and e.far_m > ref + max_gap_m]
+    if not agree:  # no finite end to agree on (a non-finite distance): nothing seen this frame
+        return FieldEnd(seen=False, continues=False, reentry=reentry, ends=tuple(ends))
     if veto and len(veto) >= len(agree):
         return FieldEnd(seen=False, continues=True, reentry=reentry, ends=tuple(ends))
     ds = np.array([e.best_m for e in agree])
