@@ -3,9 +3,22 @@ Columns after '|' of 'rows only, after 5 m' leave out the start transient (3 deg
 import json
 import math
 import re
+import subprocess
 from pathlib import Path
 
 here = Path(__file__).parent
+
+
+def code_version(commit: str) -> str:
+    """The last commit that changed edge/ or lab/ at ``commit`` (the code the run ran), '+dirty' kept."""
+    rev, dirty = commit.removesuffix("+dirty"), commit.endswith("+dirty")
+    if rev == "-":
+        return "-"
+    out = subprocess.run(["git", "log", "-1", "--format=%h", rev, "--", "edge", "lab"], cwd=here,
+                         capture_output=True, text=True).stdout.strip()
+    return (out or rev) + ("+dirty" if dirty else "")
+
+
 print("| command | xte p95 cm | heading RMS deg | xte p95 / heading RMS after 5 m | left row | stopped early | "
       "detected | first detected m before end | stop_error_m | false_alarms | dist err m (2-5 m) | check | wall s | code |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -22,7 +35,7 @@ for line in last.values():
         print(f"| `{cmd}` | {rc}, no JSON |")
         continue
     s = json.loads(p.read_text())
-    code = (re.search(r" commit=(\S+)", line) or re.match("(-)", "-")).group(1)
+    code = code_version((re.search(r" commit=(\S+)", line) or re.match("(-)", "-")).group(1))
     check = line.split(" :: ")[1].strip() if line.count(" :: ") >= 2 else "-"
     e = s.get("end_of_row") or {}
     tr = [q for q in s["trace"] if q["s_m"] > 5 and (q["true_distance_m"] is None or q["true_distance_m"] > 0)]
