@@ -14,7 +14,7 @@ def code_version(commit: str) -> str:
     rev, dirty = commit.removesuffix("+dirty"), commit.endswith("+dirty")
     if rev == "-":
         return "-"
-    out = subprocess.run(["git", "log", "-1", "--format=%h", rev, "--", "edge", "lab"], cwd=here,
+    out = subprocess.run(["git", "log", "-1", "--format=%h", rev, "--", "edge", "lab"], cwd=here.parent.parent,
                          capture_output=True, text=True).stdout.strip()
     return (out or rev) + ("+dirty" if dirty else "")
 
