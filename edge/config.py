@@ -182,6 +182,7 @@ class EndOfRowConfig(_Strict):
     max_range_m: float = Field(9.0, gt=1, le=30, description="row ends farther ahead than this are not trusted, m")
     min_confidence: float = Field(0.2, ge=0, le=1, description="row ends below this confidence are ignored")
     blind_max_m: float = Field(2.5, ge=0, le=10, description="once the end is confirmed and nearer than this, rows may vanish from view: the robot holds its course to the stop point instead of the no-rows stop, m")
+    hold_course_m: float = Field(1.5, ge=0, le=10, description="once the end is confirmed and nearer than this (or passed), the yaw rate is held at the median command of the 2 s before it instead of following the rows: near their end the rows are too short for a heading and the model draws them on into the headland, m (0: off)")
     stop_lead_s: float | None = Field(None, ge=0, le=2, description="command latency the stop is issued ahead of, s (None: one frame interval, measured)")
     reentry_side: Literal["left", "right"] = Field("left", description="the side of the next row to enter, published as the re-entry point")
     plant_evidence: bool = Field(True, description="a row's plants must also be green in the image (excess green), not only in the row mask: the model draws rows on into the headland")
@@ -204,6 +205,10 @@ class SteeringConfig(_Strict):
     row_match_frac: float = Field(0.3, gt=0, lt=0.5, description="own-row tracking: a row within this share of the row spacing of the expected position is that row")
     infer_max_s: float = Field(3.0, ge=0, description="own-row tracking: the longest the own row is inferred from neighbours before the nearest row is taken again, s")
     max_own_offset_frac: float = Field(0.6, ge=0.5, description="own-row tracking: an own row farther than this share of the row spacing from the robot is let go (the robot is nearer another row)")
+    gain_ref_speed_m_s: float = Field(1.0, ge=0, le=MAX_SPEED_M_S, description="ground model: > 0 scales k_heading and k_lateral by speed_m_s / this speed (the gains are then those at this speed; the path then converges over the same distance at any speed, as pure pursuit does); 0: the gains as given")
+    latency_compensation: bool = Field(True, description="ground model: carry the row estimate forward by the robot's own commands over the time from frame capture to the command taking effect (the frame's age plus actuation_delay_s), and carry the smoothed estimate across frames the same way (edge.motion)")
+    actuation_delay_s: float = Field(0.0, ge=0, le=0.5, description="latency compensation: time from the command going out to the wheels acting on it, s (added to the frame's age)")
+    max_horizon_s: float = Field(0.5, ge=0, le=2.0, description="latency compensation: the longest the estimate is carried forward, s (a longer age is clipped to it)")
     mount: CameraMount = CameraMount()
     end_of_row: EndOfRowConfig = EndOfRowConfig()
 

@@ -28,7 +28,8 @@ Errors
     its two rows.
 
 Controller (ROS convention: + yaw rate = turn left)
-    With a ground model:  ``yaw = k_heading * heading_error_rad + k_lateral * lateral_offset_m``.
+    With a ground model:  ``yaw = g * (k_heading * heading_error_rad + k_lateral * lateral_offset_m)``,
+    ``g = speed_m_s / gain_ref_speed_m_s`` (1 when that is 0), the errors latency-compensated.
     Image only:           ``yaw = -k_heading * radians(heading_error_deg)
                                  - k_lateral_image * lateral_offset_px / (width / 2)``
     (the image errors have the opposite sign to the ground ones), clipped to ``±max_yaw_rate``.
@@ -36,17 +37,32 @@ Controller (ROS convention: + yaw rate = turn left)
     reset when no rows are seen and when the target jumps by more than
     ``reset_jump_frac`` of the image width (e.g. the nearest row switches).
 
+Latency compensation (ground model, ``latency_compensation``; ``edge.motion``)
+    A frame's command acts ``horizon = age_s + actuation_delay_s`` after the frame was taken
+    (``age_s``: the frame's age when its command goes out, from the caller; clipped to
+    ``max_horizon_s``), and the robot keeps moving under its earlier commands meanwhile. Each
+    command is logged with the time it takes effect (stamp + horizon); the smoothed ground
+    estimate of the previous frame is carried to this frame's stamp along the logged motion before
+    it is blended (the EMA then lags the measurement noise only, not the robot's own turning), and
+    the yaw command is computed from the estimate carried on to stamp + horizon.
+    ``heading_error_rad``/``lateral_offset_m`` stay the (smoothed) values at the frame's stamp;
+    ``horizon_s`` says how far the command looked ahead. Image-only errors are not compensated.
+
 Safety
     No rows -> status ``no_rows``, yaw rate 0 at once (never delayed by smoothing); once no
     rows have been seen for ``stop_after_s`` (or none since start) the estimate carries
     ``stop=True`` (linear speed 0, yaw rate 0) and ``reason`` says why. ``no_camera`` always
-    stops.
+    stops. Once the row end is confirmed and nearer than ``end_of_row.hold_course_m`` (or
+    passed), a frame with rows keeps the yaw rate of the commands before that point (their
+    median over ``HOLD_WINDOW_S``; rows that short give no heading, and the model draws them on
+    into the headland); no rows still means yaw 0.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -54,6 +70,7 @@ import numpy as np
 
 from edge.config import SteeringConfig
 from edge.end_of_row import EndOfRow, EndOfRowStatus
+from edge.motion import CommandLog, move_line
 from edge.row_ends import RowEnd, field_end
 
 if TYPE_CHECKING:
@@ -62,6 +79,9 @@ if TYPE_CHECKING:
     from edge.types import Intrinsics
 
 STATUSES = ("tracking", "degraded", "no_rows", "no_camera")
+HOLD_WINDOW_S = 2.0
+"""Near the row end the held yaw rate is the median of the commands of this many seconds before (the
+last ones already see the row shorten: on a 30 m curve they were up to 3x the curve's yaw rate)."""
 
 
 @dataclass
@@ -88,6 +108,7 @@ class SteeringEstimate:
     row_end_confidence: float = 0.0  # 0..1
     row_end_source: str = "none"     # 'image' | 'depth' | 'dead_reckoning' | 'none'
     reentry: tuple[float, float, float] | None = None  # next row's entry (x m, y m, heading rad), robot frame
+    horizon_s: float = 0.0           # s the ground estimate was carried forward for the command (latency compensation)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -162,11 +183,19 @@ class SteeringEstimator:
         self._spacing: float | None = None         # row spacing in that unit
         self._spacing_misses = 0
         self._inferred_since: int | None = None    # stamp_ns of the first frame inferring the own row
+        self._ema_t: float | None = None           # s, the stamp the ground EMA refers to
+        self._cmds = CommandLog()                  # commands sent, by the time they take effect
+        self._horizon = 0.0                        # s, this frame's look-ahead
+        self._recent_yaw: deque[tuple[float, float]] = deque(maxlen=256)  # (stamp s, yaw rad/s) of row-following commands
+        self._held_yaw: float | None = None        # rad/s, held near the row end (end_of_row.hold_course_m)
         self.end_of_row = EndOfRow(self.cfg.end_of_row)
 
     def reset(self) -> None:
         """Forget everything learnt from earlier frames (a new stream or an unrelated image)."""
         self._forget_target()
+        self._cmds.clear()
+        self._recent_yaw.clear()
+        self._held_yaw = None
         self.end_of_row.reset()
         self._unit = self._spacing = None
         self._spacing_misses = 0
@@ -323,7 +352,7 @@ class SteeringEstimator:
     # -- main entry -----------------------------------------------------------------------------
     def update(self, rows: list[Row], image_size: tuple[int, int], intrinsics: Intrinsics | None = None,
                stamp_ns: int = 0, note: str = "", degraded: bool = False,
-               row_ends: list[RowEnd | None] | None = None) -> SteeringEstimate:
+               row_ends: list[RowEnd | None] | None = None, age_s: float | None = None) -> SteeringEstimate:
         """Steering for one frame, with its end-of-row state (``edge.end_of_row``).
 
         rows : rows in frame px (any order; rows with a non-finite angle or x_bottom are ignored).
@@ -334,9 +363,18 @@ class SteeringEstimator:
         degraded : the frame is usable but doubtful: the status is at best ``degraded``.
         row_ends : ``edge.row_ends.find_row_ends`` of ``rows`` (same order), or None: no end is looked for
             this frame (the end-of-row state then runs on the commanded speed alone).
+        age_s : the frame's age when this command goes out (capture to publish), s; None: 0. With
+            ``actuation_delay_s`` it sets the latency compensation's horizon.
         """
+        cfg = self.cfg
+        age = float(age_s) if age_s is not None and math.isfinite(age_s) and age_s > 0 else 0.0
+        self._horizon = min(age + cfg.actuation_delay_s, cfg.max_horizon_s) if cfg.latency_compensation else 0.0
         est = self._update(rows, image_size, intrinsics, stamp_ns, note, degraded, row_ends)
-        self.end_of_row.commanded(0.0 if est.stop else est.linear_speed, 0.0 if est.stop else est.yaw_rate)
+        v, w = (0.0, 0.0) if est.stop else (est.linear_speed, est.yaw_rate)
+        if self._held_yaw is None and est.status in ("tracking", "degraded") and not est.stop:
+            self._recent_yaw.append((stamp_ns / 1e9, w))
+        self.end_of_row.commanded(v, w)
+        self._cmds.add(stamp_ns / 1e9 + self._horizon, v, w)
         return est
 
     def _with_end(self, est: SteeringEstimate, eor: EndOfRowStatus) -> SteeringEstimate:
@@ -345,6 +383,18 @@ class SteeringEstimator:
         est.row_end_confidence, est.row_end_source, est.reentry = eor.confidence, eor.source, eor.reentry
         if eor.state != "in_row" and eor.reason:
             est.reason = "; ".join(x for x in (eor.reason, est.reason) if x)
+        hold = self.cfg.end_of_row.hold_course_m
+        near = eor.state != "in_row" and eor.distance_m is not None and eor.distance_m < hold
+        if near and est.status in ("tracking", "degraded") and not eor.stop:
+            if self._held_yaw is None:  # the commands before the hold, from rows still long enough
+                t = est.stamp_ns / 1e9
+                recent = [w for ts, w in self._recent_yaw if t - HOLD_WINDOW_S <= ts < t]
+                self._held_yaw = float(np.median(recent)) if recent else 0.0
+            est.yaw_rate = self._held_yaw
+            est.reason = "; ".join(x for x in (f"row end {eor.distance_m:.2f} m ahead (under {hold:g} m): "
+                                               "yaw rate held", est.reason) if x)
+        elif not near:
+            self._held_yaw = None
         if eor.stop:
             est.stop, est.linear_speed, est.yaw_rate = True, 0.0, 0.0
         return est
@@ -394,17 +444,28 @@ class SteeringEstimator:
         if ground is not None:
             raw["rad"], raw["m"] = ground[0], ground[1]
         a = cfg.smoothing
+        t_s = stamp_ns / 1e9
         if self._ema is None or set(self._ema) != set(raw):
             self._ema = dict(raw)
         else:
-            self._ema = {k: a * self._ema[k] + (1 - a) * v for k, v in raw.items()}
+            prev = dict(self._ema)
+            if "rad" in prev and cfg.latency_compensation and self._ema_t is not None:
+                prev["rad"], prev["m"] = move_line(prev["rad"], prev["m"], self._cmds.motion(self._ema_t, t_s))
+            self._ema = {k: a * prev[k] + (1 - a) * v for k, v in raw.items()}
+        self._ema_t = t_s
         sm = self._ema
 
+        horizon = 0.0
         if ground is not None:
-            yaw = cfg.k_heading * sm["rad"] + cfg.k_lateral * sm["m"]
+            h_c, l_c = sm["rad"], sm["m"]
+            if self._horizon > 0:
+                horizon = self._horizon
+                h_c, l_c = move_line(h_c, l_c, self._cmds.motion(t_s, t_s + horizon))
+            g = cfg.speed_m_s / cfg.gain_ref_speed_m_s if cfg.gain_ref_speed_m_s > 0 else 1.0
+            yaw = g * (cfg.k_heading * h_c + cfg.k_lateral * l_c)
         else:
             yaw = -cfg.k_heading * math.radians(sm["deg"]) - cfg.k_lateral_image * sm["px"] / (w / 2.0)
-        yaw = float(np.clip(yaw, -cfg.max_yaw_rate, cfg.max_yaw_rate))
+        yaw = float(np.clip(yaw, -cfg.max_yaw_rate, cfg.max_yaw_rate)) if math.isfinite(yaw) else 0.0
 
         if conf < cfg.min_confidence:
             status = "degraded"
@@ -427,7 +488,7 @@ class SteeringEstimator:
             heading_error_rad=sm.get("rad"), lateral_offset_m=sm.get("m"),
             yaw_rate=yaw, tracked=kind, rows_seen=len(rows), stop=False,
             linear_speed=cfg.speed_m_s, stamp_ns=stamp_ns, target_x_bottom=x_bottom,
-            target_rows=tuple(targets),
+            target_rows=tuple(targets), horizon_s=horizon,
         ), eor)
 
     def _no_rows(self, stamp_ns: int, note: str = "", hold: bool = False) -> SteeringEstimate:
