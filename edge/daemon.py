@@ -417,20 +417,22 @@ class Daemon:
         else:
             self._send(result.steering, frame=item.frame, result=result, received=item.received)
 
-    def _finish(self, item: Captured, front: Any) -> None:
+    def _finish(self, item: Captured, front: Any, waited_s: float) -> None:
         """The outbox half of a frame: rows, row ends, steering, then its message."""
         try:
-            result = self.pipeline.finish(front)
+            result = self.pipeline.finish(front, waited_s=waited_s)
         except Exception as e:  # one failing frame must not stop the daemon
             self._fault(item, e)
         else:
             self._publish_result(item, result)
 
     def _frame(self, item: Captured) -> None:
-        """Process one frame taken from the slot (all of it, or its front with overlap)."""
+        """Process one frame taken from the slot (all of it, or its front with overlap). The steering's
+        latency compensation counts the frame's age from when it was read (``waited_s``: read -> now)."""
+        waited_s = max(0.0, time.monotonic() - item.received)
         if self._outbox is None:
             try:
-                result = self.pipeline.process(item.frame)
+                result = self.pipeline.process(item.frame, waited_s=waited_s)
             except Exception as e:  # one failing frame must not stop the daemon
                 self._fault(item, e)
             else:
@@ -441,7 +443,7 @@ class Daemon:
         except Exception as e:
             self._outbox.submit(lambda e=e: self._fault(item, e))
         else:
-            self._outbox.submit(lambda: self._finish(item, front))
+            self._outbox.submit(lambda: self._finish(item, front, waited_s))
 
     def _camera_stop(self, reason: str) -> None:
         self._do(lambda: self._send(self._stop_estimate(reason)))

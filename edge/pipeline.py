@@ -187,10 +187,11 @@ class Pipeline:
                              threshold=self.rows_threshold, max_gap_m=e.max_gap_m, max_range_m=e.max_range_m,
                              depth=frame.depth, plants=plants)
 
-    def process(self, frame: Frame, age_s: float | None = None) -> Result:
+    def process(self, frame: Frame, age_s: float | None = None, waited_s: float = 0.0) -> Result:
         """Run every stage on one frame (rows in frame px, steering updated). ``age_s``: the frame's
-        age when its command goes out, s (steering latency compensation); None: the time this call took."""
-        return self.finish(self.front(frame), age_s)
+        age when its command goes out, s (steering latency compensation); None: ``waited_s`` (how long
+        the frame waited before this call, s) plus the time this call took."""
+        return self.finish(self.front(frame), age_s, waited_s)
 
     def front(self, frame: Frame) -> Front:
         """The first half of ``process``: quality, tiles, inference and stitching (no state is
@@ -205,9 +206,10 @@ class Pipeline:
         keep = e.enabled and e.plant_evidence and frame.intrinsics is not None  # else row_ends will not use it
         return Front(frame, mask, quality, timings, start, scaled if keep else None)
 
-    def finish(self, front: Front, age_s: float | None = None) -> Result:
+    def finish(self, front: Front, age_s: float | None = None, waited_s: float = 0.0) -> Result:
         """The second half of ``process``: rows and steering (updates the steering state: call it
-        in frame order, from one thread)."""
+        in frame order, from one thread). ``age_s`` / ``waited_s`` as in ``process`` (the time since
+        ``front`` started counts, so a wait between the two halves is included)."""
         frame, mask, quality, timings, start = front.frame, front.mask, front.quality, front.timings, front.start
         h, w = frame.bgr.shape[:2]  # checked in front()
         t3 = time.perf_counter()
@@ -220,7 +222,7 @@ class Pipeline:
         t4b = time.perf_counter()
         steer = self.steering.update(rows, (w, h), frame.intrinsics, frame.stamp_ns, note=quality.reason,
                                      degraded=quality.verdict == "degraded", row_ends=ends,
-                                     age_s=time.perf_counter() - start if age_s is None else age_s)
+                                     age_s=waited_s + time.perf_counter() - start if age_s is None else age_s)
         t5 = time.perf_counter()
         timings["rows"], timings["row_ends"] = (t4 - t3) * 1e3, (t4b - t4) * 1e3
         timings["steering"] = (t5 - t4b) * 1e3

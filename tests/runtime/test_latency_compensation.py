@@ -155,3 +155,25 @@ def test_bounds_and_no_steering_without_evidence():
     e = s.update([line_row(0.0, 0.05)], (W, H), INTR, t + S + S // 5, age_s=0.5)
     assert math.isfinite(e.yaw_rate) and abs(e.yaw_rate) <= 0.4
     assert s.no_camera(t + 2 * S, "camera lost").yaw_rate == 0.0
+
+
+def test_the_wait_before_the_pipeline_counts_in_the_frame_age():
+    """The daemon passes how long a frame waited since it was read: the command looks that much further
+    ahead (a fixture frame with the D435i intrinsics and the fixtures' 0.6 m / 25 deg mount)."""
+    from pathlib import Path
+
+    import cv2
+
+    from edge.config import Config
+    from edge.pipeline import Pipeline
+    from edge.types import Frame
+
+    cfg = Config()
+    cfg.steering.actuation_delay_s = 0.0
+    cfg.steering.mount = CameraMount(height_m=0.6, pitch_deg=25.0)
+    bgr = cv2.imread(str(Path(__file__).resolve().parents[2] / "fixtures" / "frames" / "000010.jpg"))
+    frame = Frame(seq=0, stamp_ns=1, bgr=bgr, intrinsics=d435i_intrinsics(bgr.shape[1], bgr.shape[0]))
+    fixed = Pipeline(cfg).process(frame, age_s=0.05)
+    assert fixed.rows and fixed.steering.horizon_s == pytest.approx(0.05)  # an explicit age is used as it is
+    waited = Pipeline(cfg).process(frame, waited_s=0.2)
+    assert waited.steering.horizon_s >= min(0.2, cfg.steering.max_horizon_s)  # the wait plus the pipeline's own time
