@@ -6,31 +6,20 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
+from support.ground import INTR, MOUNT, H, W  # noqa: E402
+from support.ground import ground_row as _ground_row  # noqa: E402
 
-from edge.camera import d435i_intrinsics, ground_to_pixel
-from edge.config import CameraMount, EndOfRowConfig, SteeringConfig
+from edge.config import EndOfRowConfig, SteeringConfig
 from edge.end_of_row import EndOfRowStatus
 from edge.rows import Row
 from edge.steering import SteeringEstimator
 
-W, H = 1280, 720
-INTR = d435i_intrinsics(W, H)
-MOUNT = CameraMount(height_m=1.0, pitch_deg=35.0)
 S = 1_000_000_000
 
 
 def ground_row(y0: float, heading_deg: float) -> Row:
-    xs = np.linspace(1.6, 8.0, 60)
-    g = np.stack([xs, y0 + xs * math.tan(math.radians(heading_deg))], axis=1)
-    px = ground_to_pixel(g, INTR, MOUNT)
-    px = px[(px[:, 0] >= 0) & (px[:, 0] <= W - 1) & (px[:, 1] >= 0) & (px[:, 1] <= H - 1)]
-    px = px[np.argsort(-px[:, 1])]
-    near, far = px[0], px[-1]
-    angle = math.degrees(math.atan2(far[0] - near[0], near[1] - far[1]))
-    x_bottom = near[0] + (H - 1 - near[1]) * (far[0] - near[0]) / (far[1] - near[1])
-    return Row(points=px.astype(np.float32), angle_deg=angle, x_bottom=float(x_bottom), confidence=0.9, curved=False)
+    return _ground_row(y0, math.radians(heading_deg))
 
 
 def scripted(states: list[EndOfRowStatus], **kw) -> SteeringEstimator:

@@ -5,34 +5,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch", reason="the train extra (torch) is not installed")
 
+from support.splits import make_split as _make_split  # noqa: E402
+
 from export import onnx_export, train  # noqa: E402
 from export.data import AugmentSpec, augment, load_split  # noqa: E402
 from export.model import SPECS, ProbabilityHead, UNet  # noqa: E402
-
-
-def _make_split(root: Path, n: int, seed: int) -> None:
-    """Green slanted row lines on brown soil, labels as CRDLD draws them (white lines, 256x256)."""
-    rng = np.random.default_rng(seed)
-    (root / "image").mkdir(parents=True)
-    (root / "label").mkdir(parents=True)
-    for i in range(n):
-        img = np.empty((512, 512, 3), np.uint8)
-        img[:] = (40, 70, 110)
-        img = np.clip(img + rng.normal(0, 12, img.shape), 0, 255).astype(np.uint8)
-        lab = np.zeros((256, 256), np.uint8)
-        for k in range(4):
-            xb = 60 + k * 130 + rng.integers(-20, 20)
-            xt = 256 + (xb - 256) * 0.4
-            cv2.line(img, (int(xb), 511), (int(xt), 0), (40, 160, 60), 14)
-            cv2.line(lab, (int(xb / 2), 255), (int(xt / 2), 0), 255, 3)
-        cv2.imwrite(str(root / "image" / f"{i}.jpg"), img)
-        cv2.imwrite(str(root / "label" / f"{i}.jpg"), lab)
 
 
 @pytest.fixture(scope="module")
