@@ -60,7 +60,7 @@ class SlowFinish:
         self.front_threads.add(threading.current_thread().name)
         return self._p.front(frame)
 
-    def finish(self, front):
+    def finish(self, front, age_s=None, waited_s=0.0):
         self.finish_threads.add(threading.current_thread().name)
         seq = front.frame.seq
         if self.slowed is None and seq >= self.slow_from:
@@ -69,10 +69,10 @@ class SlowFinish:
         if self.failed is None and seq >= self.fail_from:
             self.failed = seq
             raise RuntimeError(f"rows failed on frame {seq}")
-        return self._p.finish(front)
+        return self._p.finish(front, age_s, waited_s)
 
-    def process(self, frame):
-        return self.finish(self.front(frame))
+    def process(self, frame, age_s=None, waited_s=0.0):
+        return self.finish(self.front(frame), age_s, waited_s)
 
     def __getattr__(self, name):
         return getattr(self._p, name)
