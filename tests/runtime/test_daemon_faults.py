@@ -325,7 +325,9 @@ def test_camera_stall_and_loss_command_a_stop_at_once_and_recover(assets, tmp_pa
             assert m is not None and m.stop and m.linear_speed == 0.0 and m.yaw_rate == 0.0
             # the frame in flight plus timeout_ms (0.3 s), no more
             assert (m.publish_stamp_ns - t_stall) / 1e9 < 0.3 + 0.35, (m.publish_stamp_ns - t_stall) / 1e9
-            assert "camera timeout" in m.reason
+            # the camera thread's timeout, or (when the machine is loaded and the loop's own check runs
+            # first) the loop's "no frame for ..." : either way a no_camera stop in time
+            assert "camera timeout" in m.reason or "no frame for" in m.reason, m.reason
             time.sleep(0.6)
             camera.set("lost")
             assert _wait_steering(sub, 5, lambda m: m.status == "no_camera" and "unplugged" in m.reason)
