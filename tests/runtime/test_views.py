@@ -322,12 +322,14 @@ def test_foxglove_live_view_serves_steering_and_overlay_on_localhost(tmp_path):
                 continue
         assert ws is not None, d.log_text()
         channels: dict[str, int] = {}
-        while time.monotonic() < deadline and not {"/croprow/steering", "/croprow/overlay"} <= channels.keys():
+        expected = {"/croprow/steering", "/croprow/rows", "/croprow/health", "/croprow/overlay", "/croprow/path",
+                    "/cmd_vel"}
+        # a client connecting while the channels are still being made gets one advertisement per channel
+        while time.monotonic() < deadline and not expected <= channels.keys():
             m = ws.recv()
             if isinstance(m, str) and json.loads(m).get("op") == "advertise":
                 channels.update({c["topic"]: c["id"] for c in json.loads(m)["channels"]})
-        assert {"/croprow/steering", "/croprow/rows", "/croprow/health", "/croprow/overlay", "/croprow/path",
-                "/cmd_vel"} <= channels.keys()
+        assert expected <= channels.keys()
         ws.send(json.dumps({"op": "subscribe", "subscriptions": [
             {"id": 1, "channelId": channels["/croprow/steering"]}, {"id": 2, "channelId": channels["/croprow/overlay"]}]}))
         got: dict[int, bytes] = {}
