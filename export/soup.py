@@ -13,7 +13,7 @@ Batch-norm running statistics do not interpolate like weights (the mean of two n
 statistics is not the statistics of the mean net), so ``--recalib N`` re-estimates them: N augmented
 training views (``export.data.augment``, as edge-train draws them, from ``--data``'s train split and the
 ``--extra`` folders in proportion) run through the averaged net in train mode without gradients, with a
-cumulative average (``momentum=None``). Only the BN buffers change.
+cumulative average (``torch.optim.swa_utils.update_bn``). Only the BN buffers change.
 
 Writes ``<out>/best.pt`` (an edge-train checkpoint: ``edge-export`` takes it; its threshold chosen on
 val like edge-train's), ``<out>/args.json`` and ``<out>/log.jsonl`` (one line: the val metrics), so
@@ -60,24 +60,20 @@ def average_states(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor], alpha
     return out
 
 
-@torch.no_grad()
 def recalibrate_bn(net: UNet, imgs: np.ndarray, labs: np.ndarray, n: int, spec: AugmentSpec, seed: int,
                    batch: int = 16) -> int:
-    """Re-estimate every BatchNorm's running mean/var from ``n`` augmented views; returns the views used."""
-    bns = [m for m in net.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
-    saved = [m.momentum for m in bns]
-    for m in bns:
-        m.reset_running_stats()
-        m.momentum = None  # cumulative average over all batches
+    """Re-estimate every BatchNorm's running mean/var from ``n`` augmented views (torch's
+    ``swa_utils.update_bn``: statistics reset, then a cumulative average); returns the views used."""
     rng = np.random.default_rng([seed, 7])
     rows = label_rows(labs) if spec.mount > 0 else None
     idx = rng.choice(len(imgs), size=n, replace=n > len(imgs))
-    net.train()
-    for i in range(0, n, batch):
-        views = [augment(imgs[j], labs[j], spec, rng, None if rows is None else rows[j]) for j in idx[i:i + batch]]
-        net(_to_tensor([v[0] for v in views], spec.out_size))
-    for m, mom in zip(bns, saved, strict=True):
-        m.momentum = mom
+
+    def batches():
+        for i in range(0, n, batch):
+            views = [augment(imgs[j], labs[j], spec, rng, None if rows is None else rows[j]) for j in idx[i:i + batch]]
+            yield _to_tensor([v[0] for v in views], spec.out_size)
+
+    torch.optim.swa_utils.update_bn(batches(), net)
     net.eval()
     return n
 
