@@ -19,6 +19,15 @@ KEYS = [("accuracy", "pixel accuracy", 3), ("iou", "IoU (hard)", 3), ("angle_err
         ("centre_angle_err_deg", "centre-row angle error (deg)", 2), ("centre_x_err_px", "centre-row x error (px @512)", 1)]
 
 
+AUGMENTATION = ("Augmentation (`export/data.py: AugmentSpec`): random crops (35-100 % of the area, biased to the lower "
+                "image) with aspect changes (w/h 0.45-1.4, so 512x512 tiles of 16:9 frames look like training data), "
+                "rotation +-8 deg, horizontal flips, hue (+-16 deg always, +-80 deg for 15 %), saturation, brightness, "
+                "contrast, white balance, plant growth/shrink (morphology on excess green), shadows, greyscale "
+                "({grey:.0f} % of views), blur, noise, JPEG artefacts; with `--mount`, `--hard-sun`, `--camera`: warps "
+                "to other camera heights, pitches, rolls and fields of view, hard cast shadows and glare, other "
+                "sensors' colour and resolution.")
+
+
 def _fmt(v, nd: int) -> str:
     return "n/a" if v is None else f"{v:.{nd}f}"
 
@@ -40,23 +49,47 @@ def _resumes(resumes: list[dict]) -> str:
     return f" Resumed {steps} (the cosine schedule follows the final epoch count from the resume on)."
 
 
+def _epoch_of(ckpt: Path, log: list[dict]) -> dict:
+    """The log line of the epoch a checkpoint holds: edge-train's best.pt is the best val IoU, its
+    last.pt (and a final.pt copied from it) the last epoch."""
+    return max(log, key=lambda r: r["val_iou"]) if ckpt.name == "best.pt" else log[-1]
+
+
+def _soup_sentence(args: dict, log: list[dict]) -> str:
+    """One paragraph on an edge-soup run (its args.json has ``soup_of``)."""
+    a, b = args["soup_of"]
+    alpha = float(args["alpha"])
+    val = f" (val IoU {log[-1]['val_iou']:.3f} at threshold {log[-1]['val_threshold']})" if log else ""
+    return (f"Weight average by `edge-soup` (WiSE-FT, no gradient step): {1 - alpha:g} x `{a}` + {alpha:g} x `{b}`, "
+            f"batch-norm statistics re-estimated on {args.get('recalib')} augmented training views (`{args.get('data')}` "
+            f"train split and {', '.join(f'`{e}`' for e in args.get('extra', [])) or 'no extra folder'}, greyscale "
+            f"{100 * float(args.get('grey', 0.3)):.0f} %, seed {args.get('seed')}); threshold chosen on val{val}. "
+            "Both parents are described below.")
+
+
 def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
     """Markdown lines describing the run a fine-tuned model was initialised from (its args.json and log),
-    and, when that run was itself initialised from another, that run too."""
+    and, when that run was itself initialised from another (or averaged from two), those runs too."""
     run = ckpt.parent
     try:
         args = json.loads((run / "args.json").read_text())
         log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines() if x.strip()]
     except (OSError, ValueError):
         return [f"Initialised from `{ckpt}` (its run folder is not available)."]
-    best = max(log, key=lambda r: r["val_iou"])
+    if args.get("soup_of"):
+        out = [f"### Weight average: `{run}`", "", _soup_sentence(args, log)]
+        if depth < 4:
+            for parent in args["soup_of"]:
+                out += ["", *_parent_run(Path(parent), depth + 1)]
+        return out
+    ep = _epoch_of(ckpt, log)
     out = [f"### Initialisation: `{run}`", "",
            ("From scratch" if not args.get("init") else f"Fine-tuned from `{args['init']}`")
            + f": U-Net `{args.get('spec', 'edge')}` ({', '.join(f'{k} {v}' for k, v in args.get('spec_dict', {}).items())}), "
            f"loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
            f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
-           f"{len(log)} epochs; `{ckpt.name}` is epoch {best['epoch']} (val IoU {best['val_iou']:.3f})."
-           + _resumes(args.get("resumes", [])) + (f" Run note: {args['note']}." if args.get("note") else ""), "",
+           f"{len(log)} epochs; `{ckpt.name}` is epoch {ep['epoch']} (val IoU {ep['val_iou']:.3f})."
+           + _extras(args) + _resumes(args.get("resumes", [])) + (f" Run note: {args['note']}." if args.get("note") else ""), "",
            "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
     for r in log:
         out.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
@@ -64,6 +97,21 @@ def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
     if args.get("init") and depth < 4:
         out += ["", *_parent_run(Path(args["init"]), depth + 1)]
     return out
+
+
+def _extras(args: dict) -> str:
+    """The extra training data and augmentation of a run (edge-train --extra, --mount, ...), if any."""
+    extra = args.get("extra") or []
+    aug = {k: args.get(k) for k in ("mount", "hard_sun", "camera") if args.get(k)}
+    if not extra and not aug:
+        return ""
+    parts = []
+    if extra:
+        parts.append(f"{100 * float(args.get('extra_share', 0)):.0f} % of each epoch from "
+                     + ", ".join(f"`{e}`" for e in extra))
+    if aug:
+        parts.append("augmentation shares " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in aug.items()))
+    return " " + "; ".join(parts) + "."
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,7 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     card["val_metrics"] = {"source": str(a.eval), "tables": ev["tables"]["all"]}
     card["training"] = {k: args.get(k) for k in ("data", "spec", "loss", "pos_weight", "lr", "batch", "seed",
                                                  "train_images", "val_images", "parameters", "resumes", "grey", "init")}
-    card["training"]["epochs_run"] = len(log)
+    card["training"]["epochs_run"] = 0 if args.get("soup_of") else len(log)
+    if args.get("soup_of"):
+        card["training"].update(soup_of=args["soup_of"], alpha=args["alpha"], recalib=args.get("recalib"))
     card_path.write_text(json.dumps(card, indent=2) + "\n")
 
     par = card.get("parity", {})
@@ -106,26 +156,28 @@ def main(argv: list[str] | None = None) -> int:
            f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability at the same size; "
            f"{args.get('parameters', 0):,} parameters. Mask threshold {card['threshold']} (chosen on val by `edge-train`). "
            f"ONNX opset {card['onnx_opset']}, dynamic batch; max |torch - ONNX| = {card['torch_onnx_max_abs_diff']:.1e}.", "",
-           "## Training", "",
-           f"Data: CRDLD train split (`{args['data']}/train`, {args['train_images']} images, labels resized and "
-           f"thresholded at 127), selected on val ({args['val_images']} images) by hard IoU at the best of five thresholds. "
-           f"Loss `{args['loss']}` (BCE with positive-class weight {args['pos_weight']} + soft Dice), Adam lr {args['lr']} "
-           f"with one warm-up epoch and cosine decay, batch {args['batch']}, seed {args['seed']}, {len(log)} epochs run "
-           f"on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} (val IoU {best['val_iou']:.3f} at threshold "
-           f"{best['val_threshold']})." + _resumes(args.get("resumes", []))
-           + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else "")
-           + (f" Run note: {args['note']}." if args.get("note") else ""), "",
-           "Augmentation (`export/data.py: AugmentSpec`): random crops (35-100 % of the area, biased to the lower "
-           "image) with aspect changes (w/h 0.45-1.4, so 512x512 tiles of 16:9 frames look like training data), "
-           "rotation +-8 deg, horizontal flips, hue (+-16 deg always, +-80 deg for 15 %), saturation, brightness, "
-           "contrast, white balance, plant growth/shrink (morphology on excess green), shadows, greyscale "
-           f"({100 * float(args.get('grey', 0.08)):.0f} % of views), blur, noise, JPEG artefacts.", "",
-           "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
-    for r in log:
-        md.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
-                  f"{r['val_threshold']} | {r['seconds']:.0f} |")
-    if args.get("init"):
-        md += ["", *_parent_run(Path(args["init"]))]
+           "## Training", ""]
+    if args.get("soup_of"):
+        md.append(_soup_sentence(args, log))
+        for parent in args["soup_of"]:
+            md += ["", *_parent_run(Path(parent))]
+    else:
+        md += [f"Data: CRDLD train split (`{args['data']}/train`, labels resized and thresholded at 127"
+               + (f"; {args['train_images']} images with the extra folders" if args.get("extra") else
+                  f", {args['train_images']} images") + f"), selected on val ({args['val_images']} images) by hard IoU at "
+               f"the best of five thresholds. Loss `{args['loss']}` (BCE with positive-class weight {args['pos_weight']} + "
+               f"soft Dice), Adam lr {args['lr']} with one warm-up epoch and cosine decay, batch {args['batch']}, seed "
+               f"{args['seed']}, {len(log)} epochs run on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} (val IoU "
+               f"{best['val_iou']:.3f} at threshold {best['val_threshold']})." + _extras(args) + _resumes(args.get("resumes", []))
+               + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else "")
+               + (f" Run note: {args['note']}." if args.get("note") else ""), "",
+               AUGMENTATION.format(grey=100 * float(args.get("grey", 0.08))), "",
+               "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
+        for r in log:
+            md.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
+                      f"{r['val_threshold']} | {r['seconds']:.0f} |")
+        if args.get("init"):
+            md += ["", *_parent_run(Path(args["init"]))]
     md += ["", "## Validation (edge-eval, onnxruntime, CRDLD val)", "",
            f"`edge-eval {ev['data']}`; model `{Path(ev['model']['path']).name}` (sha256 {ev['model']['sha256']}); metrics at "
            f"{ev['size']}x{ev['size']}; the 16:9 aspect restored before the pipeline. {ev['notes']}", ""]

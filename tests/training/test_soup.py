@@ -74,3 +74,26 @@ def test_bad_inputs_are_one_line_and_exit_2(two_runs, tmp_path: Path, capsys) ->
         assert soup.main([*argv, "--out", str(tmp_path / "o"), "--data", str(root / "crdld")]) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and needle in err, err
+
+
+def test_model_card_of_a_soup_names_the_average_and_both_parents(two_runs, tmp_path: Path) -> None:
+    """A shipped soup's card says it is a weight average (no epochs of its own) and describes both runs."""
+    from export import model_card, onnx_export
+
+    root, a, b = two_runs
+    out = tmp_path / "soup"
+    assert soup.main([str(a), str(b), "--alpha", "0.7", "--out", str(out), "--data", str(root / "crdld"),
+                      "--extra", str(root / "extra"), "--recalib", "4", "--threads", "1"]) == 0
+    models = tmp_path / "models"
+    assert onnx_export.main([str(out / "best.pt"), "--out", str(models), "--calib", str(root / "crdld" / "train" / "image"),
+                             "--calib-n", "2", "--val", str(root / "crdld" / "val")]) == 0
+    ev = {"data": "val", "size": 512, "notes": "", "model": {"path": "m.onnx", "sha256": "x", "threshold": 0.5},
+          "tables": {"all": {"unet-tiles": {"crda": 0.5, "n_images": 2}}}}
+    (tmp_path / "ev.json").write_text(json.dumps(ev))
+    assert model_card.main(["--models", str(models), "--run", str(out), "--eval", str(tmp_path / "ev.json")]) == 0
+    md = (models / "MODEL_CARD.md").read_text()
+    assert f"0.3 x `{a}` + 0.7 x `{b}`" in md and "batch-norm statistics re-estimated on 4" in md
+    assert f"### Initialisation: `{a.parent}`" in md and f"### Initialisation: `{b.parent}`" in md
+    assert "50 % of each epoch from" in md  # B's extra data is described
+    card = json.loads((models / "model_card.json").read_text())
+    assert card["training"]["epochs_run"] == 0 and card["training"]["alpha"] == 0.7
