@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
            f"U-Net, {spec['levels']} levels, {spec['base']} base channels (doubling per level), conv-BN-ReLU x2 per "
            f"level{ctx}, bilinear upsampling, sigmoid output; input 3x{spec['input_size']}x{spec['input_size']} RGB "
            f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability at the same size; "
-           f"{args.get('parameters', 0):,} parameters. Mask threshold {card['threshold']} (chosen on val by `edge-train`). "
+           f"{args.get('parameters', 0):,} parameters. Mask threshold {card['threshold']} (chosen on val by `edge-train` or `edge-soup`). "
            f"ONNX opset {card['onnx_opset']}, dynamic batch; max |torch - ONNX| = {card['torch_onnx_max_abs_diff']:.1e}.", "",
            "## Training", ""]
     if args.get("soup_of"):

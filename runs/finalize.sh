@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# The commands that produced the shipped model and its figures (repo root, venv active, ../shared/crdld present).
+# Since 2026-12-15 the shipped model (croprow-unet-edge16ctx4-wise) and its headline figures are made by
+# runs/ship-wise.sh from runs/ctx4/best.pt and its fine-tunes; this script remains the record of how ctx4 was made.
+# The commands that produced the previous shipped model (croprow-unet-edge16ctx4) and its figures (repo root, venv active, ../shared/crdld present).
 # Run as a whole (about 50 min on 2 cores, 35 of them the closed-loop runs) it remakes every file named below.
 set -euo pipefail
 # training (background, resumable; see runs/*/args.json for the resume history). Only runs/ctx4/best.pt (the

@@ -17,3 +17,14 @@ for pair in "gen1 runs/gen1/final.pt" "soup50 /work/cand/soup50/run/best.pt" "so
 done
 python3 runs/candidates/compare.py runs/suite-shipped/suite.json runs/candidates/{gen1,soup50,soup70}/suite/suite.json
 python runs/candidates/infer_ab.py edge/models/croprow_unet_int8.onnx /work/cand/{gen1,soup50,soup70}/models/croprow_unet_int8.onnx
+# Round 2 (2026-12-15 09:56-10:35 UTC, quiet machine then load ~4): gen2 (runs/gen2/COMMAND.txt) and averages with it.
+# runs/gen2/final.pt = the weights of /work/cand/gen2-final.pt used here (runs/gen2/last.pt after epoch 8).
+edge-soup runs/ctx4/best.pt runs/gen2/final.pt --alpha 0.5 --out /work/cand/soup2-50/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+edge-soup runs/gen1/final.pt runs/gen2/final.pt --alpha 0.5 --out /work/cand/g12/run --data ../shared/crdld --extra /work/data/render-dr1 --extra /work/data/pseudo1 --recalib 512
+for al in 50 70; do
+  edge-soup runs/ctx4/best.pt /work/cand/g12/run/best.pt --alpha 0.$al --out /work/cand/soup3-$al/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+done
+# each of gen2 (runs/gen2/final.pt), soup2-50, soup3-50, soup3-70: export, val, suite as in the loop above
+# soup3-50 is the shipped croprow-unet-edge16ctx4-wise (runs/ship-wise.sh remakes it bit for bit into runs/g12, runs/wise);
+# the full-val suite of it and of ctx4: runs/ship-wise.sh step 4 (runs/suite-full, runs/suite-full-ctx4)
+python3 runs/candidates/compare.py runs/suite-shipped/suite.json runs/candidates/{gen1,soup50,soup70,gen2,soup2-50,soup3-50,soup3-70}/suite/suite.json
