@@ -83,7 +83,7 @@ def test_model_card_of_a_soup_names_the_average_and_both_parents(two_runs, tmp_p
     root, a, b = two_runs
     out = tmp_path / "soup"
     assert soup.main([str(a), str(b), "--alpha", "0.7", "--out", str(out), "--data", str(root / "crdld"),
-                      "--extra", str(root / "extra"), "--recalib", "4", "--threads", "1"]) == 0
+                      "--extra", str(root / "extra"), "--recalib", "4", "--threads", "1", "--note", "for the card"]) == 0
     models = tmp_path / "models"
     assert onnx_export.main([str(out / "best.pt"), "--out", str(models), "--calib", str(root / "crdld" / "train" / "image"),
                              "--calib-n", "2", "--val", str(root / "crdld" / "val")]) == 0
@@ -95,5 +95,6 @@ def test_model_card_of_a_soup_names_the_average_and_both_parents(two_runs, tmp_p
     assert f"0.3 x `{a}` + 0.7 x `{b}`" in md and "batch-norm statistics re-estimated on 4" in md
     assert f"### Initialisation: `{a.parent}`" in md and f"### Initialisation: `{b.parent}`" in md
     assert "50 % of each epoch from" in md  # B's extra data is described
+    assert "Run note: for the card." in md
     card = json.loads((models / "model_card.json").read_text())
     assert card["training"]["epochs_run"] == 0 and card["training"]["alpha"] == 0.7
