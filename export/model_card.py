@@ -49,6 +49,13 @@ def _resumes(resumes: list[dict]) -> str:
     return f" Resumed {steps} (the cosine schedule follows the final epoch count from the resume on)."
 
 
+def _epoch_table(log: list[dict]) -> list[str]:
+    """Markdown table of a training log (edge-train's log.jsonl), one row per epoch."""
+    return ["| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|",
+            *(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
+              f"{r['val_threshold']} | {r['seconds']:.0f} |" for r in log)]
+
+
 def _epoch_of(ckpt: Path, log: list[dict]) -> dict:
     """The log line of the epoch a checkpoint holds: edge-train's best.pt is the best val IoU, its
     last.pt (and a final.pt copied from it) the last epoch."""
@@ -90,10 +97,7 @@ def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
            f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
            f"{len(log)} epochs; `{ckpt.name}` is epoch {ep['epoch']} (val IoU {ep['val_iou']:.3f})."
            + _extras(args) + _resumes(args.get("resumes", [])) + (f" Run note: {args['note']}." if args.get("note") else ""), "",
-           "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
-    for r in log:
-        out.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
-                   f"{r['val_threshold']} | {r['seconds']:.0f} |")
+           *_epoch_table(log)]
     if args.get("init") and depth < 4:
         out += ["", *_parent_run(Path(args["init"]), depth + 1)]
     return out
@@ -172,10 +176,7 @@ def main(argv: list[str] | None = None) -> int:
                + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else "")
                + (f" Run note: {args['note']}." if args.get("note") else ""), "",
                AUGMENTATION.format(grey=100 * float(args.get("grey", 0.08))), "",
-               "| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|"]
-        for r in log:
-            md.append(f"| {r['epoch']} | {r['train_loss']:.4f} | {r['val_loss']:.4f} | {r['val_iou']:.4f} | "
-                      f"{r['val_threshold']} | {r['seconds']:.0f} |")
+               *_epoch_table(log)]
         if args.get("init"):
             md += ["", *_parent_run(Path(args["init"]))]
     md += ["", "## Validation (edge-eval, onnxruntime, CRDLD val)", "",
