@@ -7,7 +7,9 @@ Three threads share the work of ``Pipeline.process``:
   means of both), so a frame does not wait in a queue getting old (no latency is added; a camera's
   read blocks until its next frame anyway);
 - the calling thread runs ``Pipeline.front`` (quality, tiles, inference, stitching);
-- the finishing thread runs ``Pipeline.finish`` (rows, steering: in frame order) and ``send``.
+- the finishing thread runs ``Pipeline.finish`` (rows, steering: in frame order) and ``send``: it
+  is the daemon's own :class:`edge.outbox.Outbox` (depth 1), so the bench times the machinery the
+  daemon runs with ``daemon.overlap`` on.
 
 numpy, OpenCV and onnxruntime release the GIL, so on two cores the stages really run side by side.
 Latency of a frame = start of its read -> end of its ``send``, ms (``time.perf_counter``).
@@ -23,9 +25,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from edge.outbox import Outbox
 from edge.pipeline import Pipeline, Result
 
-_END = object()
+_CLOSE_S = 60.0  # the finishing thread's last job (rows of one frame) takes milliseconds
 
 
 @dataclass
@@ -54,11 +57,11 @@ def run_overlapped(read: Callable[[], Any], pipeline: Pipeline, send: Callable[[
     """
     out = Overlapped()
     slot: queue.Queue = queue.Queue(maxsize=1)     # capture -> front
-    done: queue.Queue = queue.Queue(maxsize=1)     # front -> finish
     go = threading.Semaphore(1)                    # one read per frame taken
     read_at = [0.0]                                # perf_counter time the next read may start
     est = {"read": 0.0, "front": 0.0}
     stop = threading.Event()
+    failed = threading.Event()
 
     def capture() -> None:
         for _ in range(n):
@@ -78,27 +81,24 @@ def run_overlapped(read: Callable[[], Any], pipeline: Pipeline, send: Callable[[
             est["read"] += alpha * ((time.perf_counter() - t0) - est["read"])
             slot.put((frame, t0))
 
-    def finisher() -> None:
-        while True:
-            item = done.get()
-            if item is _END:
-                return
-            front, t0 = item
-            try:
-                result = pipeline.finish(front)
-                send(result)
-            except BaseException as e:  # noqa: BLE001
-                out.error = out.error or e
-                stop.set()
-                continue
-            out.latency_ms.append((time.perf_counter() - t0) * 1e3)
-            out.timings_ms.append(result.timings_ms)
+    def finish(front: Any, t0: float) -> None:  # an outbox job: one frame's second half, in order
+        if failed.is_set():  # a finish already failed: later frames are not finished
+            return
+        try:
+            result = pipeline.finish(front)
+            send(result)
+        except BaseException as e:  # noqa: BLE001 - handed to the caller
+            out.error = out.error or e
+            failed.set()
+            stop.set()
+            return
+        out.latency_ms.append((time.perf_counter() - t0) * 1e3)
+        out.timings_ms.append(result.timings_ms)
 
     cap = threading.Thread(target=capture, name="overlap-capture", daemon=True)
-    fin = threading.Thread(target=finisher, name="overlap-finish", daemon=True)
+    box = Outbox(name="overlap-finish", depth=1)  # front -> finish: one frame waits at most
     wall0 = time.perf_counter()
     cap.start()
-    fin.start()
     try:
         for _ in range(n):
             if stop.is_set():
@@ -119,13 +119,12 @@ def run_overlapped(read: Callable[[], Any], pipeline: Pipeline, send: Callable[[
                 out.error = e
                 break
             est["front"] += alpha * ((time.perf_counter() - tf) - est["front"])
-            done.put((front, t0))
+            box.submit(lambda front=front, t0=t0: finish(front, t0))
             out.frames += 1
     finally:
         stop.set()
         go.release()
-        done.put(_END)
-        fin.join()
+        box.close(timeout=_CLOSE_S)
         while cap.is_alive():  # empty the slot so a capture blocked on it can finish
             with contextlib.suppress(queue.Empty):
                 slot.get(timeout=0.05)
