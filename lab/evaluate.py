@@ -297,6 +297,17 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
     return summary
 
 
+def config_from_args(a: argparse.Namespace) -> Config:
+    """The runtime config of a lab command: ``--config`` (TOML, optional) with ``--model`` and
+    ``--threads`` applied on top. Raises ConfigError for a bad file or value."""
+    over: dict = {}
+    if a.model:
+        over.setdefault("model", {})["path"] = str(a.model)
+    if a.threads:
+        over.setdefault("model", {})["threads"] = a.threads
+    return load_config(a.config, overrides=over)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     if "--suite" in args:  # the robustness suite: edge-eval --suite DATA_DIR [edge-suite options]
@@ -322,12 +333,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(args)
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     try:
-        over: dict = {}
-        if a.model:
-            over.setdefault("model", {})["path"] = str(a.model)
-        if a.threads:
-            over.setdefault("model", {})["threads"] = a.threads
-        cfg = load_config(a.config, overrides=over)
+        cfg = config_from_args(a)
         cats = None
         if a.categories:
             try:

@@ -34,11 +34,11 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from edge.config import ConfigError, load_config
+from edge.config import ConfigError
 from edge.inference import ModelError
 from export.conditions import CONDITIONS, Condition, draw_label
 from lab import metrics
-from lab.evaluate import Evaluator, list_labelled
+from lab.evaluate import Evaluator, config_from_args, list_labelled
 from lab.plotting import pyplot_or_none
 
 log = logging.getLogger("lab.suite")
@@ -249,12 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     if conds is None and a.rendered == 0:
         conds = ["clean", *CONDITIONS]
     try:
-        over: dict = {}
-        if a.model:
-            over.setdefault("model", {})["path"] = str(a.model)
-        if a.threads:
-            over.setdefault("model", {})["threads"] = a.threads
-        cfg = load_config(a.config, overrides=over)
+        cfg = config_from_args(a)
         run_suite(a.data_dir, a.out, cfg, limit=a.limit, rendered=a.rendered, conditions=conds,
                   render_dir=a.render_dir, progress=not a.no_progress)
     except (ConfigError, ModelError, FileNotFoundError, ValueError) as e:
