@@ -28,3 +28,15 @@ done
 # soup3-50 is the shipped croprow-unet-edge16ctx4-wise (runs/ship-wise.sh remakes it bit for bit into runs/g12, runs/wise);
 # the full-val suite of it and of ctx4: runs/ship-wise.sh step 4 (runs/suite-full, runs/suite-full-ctx4)
 python3 runs/candidates/compare.py runs/suite-shipped/suite.json runs/candidates/{gen1,soup50,soup70,gen2,soup2-50,soup3-50,soup3-70}/suite/suite.json
+# Round 3 (2026-12-15 13:31-14:05 UTC, quiet machine then load ~3): gen4 (runs/gen4/COMMAND.txt, a fine-tune of wise)
+# alone and averaged back into wise. runs/gen4/final.pt = the weights of the runs/gen4/last.pt used here (epoch 8).
+for al in 30 50; do
+  edge-soup runs/wise/best.pt runs/gen4/final.pt --alpha 0.$al --out /work/cand/wg4-$al/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+done
+# each of gen4 (runs/gen4/final.pt), wg4-30, wg4-50: export, val (--no-baseline), suite as in the loop above
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{gen4,wg4-30,wg4-50}/suite/suite.json > runs/candidates/compare-gen4.txt
+# the finalist wg4-30 exported as runs/ship-wise.sh step 3 would (--calib-n 200, full val) into edge/models, then
+# edge-eval ../shared/crdld/val (CRDA 0.743, P 0.949, R 0.972, centre hit 0.996, angle 1.02 deg) and the full suite:
+edge-suite ../shared/crdld/val --out runs/candidates/wg4-30/suite-full --rendered 20 --render-dir /work/data/suite-render
+python3 runs/candidates/compare.py runs/suite-full-ctx4/suite.json runs/suite-full/suite.json runs/candidates/wg4-30/suite-full/suite.json > runs/candidates/compare-full-wg4.txt
+# not shipped (docs/experiments.md); edge/models was restored to wise (sha256 281f567e314f).
