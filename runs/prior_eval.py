@@ -1,6 +1,7 @@
 """Row prior off vs on from cached model masks (the model runs once per image; the row stage per setting).
 
     python runs/prior_eval.py cache DATA_DIR CACHE.npz [--limit N]   # masks exactly as edge-eval makes them
+    python runs/prior_eval.py cache DATA_DIR CACHE.npz --condition height-1.5m   # ... as edge-suite makes them
     python runs/prior_eval.py score CACHE.npz [--set rows.row_prior=true ...]
 
 Scoring mirrors ``edge-eval --mode tiles --no-baseline`` (Pipeline.rows, the quality gate, rows scaled to
@@ -19,13 +20,16 @@ import numpy as np
 
 from edge.config import Config
 from edge.pipeline import Pipeline
+from export.conditions import CONDITIONS
 from export.data import list_labelled
 from lab import metrics
 from lab.baseline import exg_otsu_mask
 from lab.evaluate import TRANSFORMS, fixture_items
+from lab.suite import apply_condition
 
 
-def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, transform: str = "none") -> None:
+def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, transform: str = "none",
+          condition: str | None = None) -> None:
     cfg = Config()
     cfg.tiling.mode = "tiles"
     pipe = Pipeline(cfg)
@@ -43,6 +47,8 @@ def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, trans
         bgr = cv2.resize(bgr, (s, s), interpolation=cv2.INTER_AREA) if bgr.shape[:2] != (s, s) else bgr
         bgr = TRANSFORMS[transform](bgr)
         gt = (cv2.resize(lab, (s, s), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8)
+        if condition:  # a suite condition (appearance or mount: image and label move together), as edge-suite
+            bgr, gt = apply_condition(CONDITIONS[condition], bgr, gt, len(masks))
         frame = cv2.resize(bgr, (round(s * aspect), s), interpolation=cv2.INTER_LINEAR)
         from edge.evidence import frame_quality
         verdicts.append(frame_quality(frame, cfg.quality).verdict == "no_rows")
@@ -102,13 +108,14 @@ def main() -> int:
     c.add_argument("--limit", type=int)
     c.add_argument("--transform", default="none", choices=sorted(TRANSFORMS), help="as edge-eval --transform")
     c.add_argument("--exg", action="store_true", help="cache the classical vegetation mask instead of the model's")
+    c.add_argument("--condition", choices=sorted(CONDITIONS), help="a robustness-suite condition, as edge-suite applies it")
     sc = sub.add_parser("score")
     sc.add_argument("caches", type=Path, nargs="+")
     sc.add_argument("--set", nargs="*", default=[])
     sc.add_argument("-v", action="store_true")
     a = ap.parse_args()
     if a.cmd == "cache":
-        cache(a.data_dir, a.out, a.limit, a.exg, a.transform)
+        cache(a.data_dir, a.out, a.limit, a.exg, a.transform, a.condition)
     else:
         for p in a.caches:
             score(p, a.set, a.v)
