@@ -4,6 +4,7 @@ before it (prefix OLD-; default: ctx4's runs, which have no prefix).
     python runs/sim/ship_summary.py [NEW [OLD]] > runs/sim/ship-summary.md
 """
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -23,7 +24,8 @@ for p in sorted(here.glob(f"{new}-*.json")):
     if old_p:
         before = (old_p, here / f"{old_p}-{name}.json")
     else:
-        before = ("ctx4", here / f"{ {'straight-s1': 'straight-seed1', 'curved30-s1': 'curved30-seed1'}.get(name, name)}.json")
+        # ctx4's straight and curved runs are named <kind>-seed<N>, the rest like the new ones
+        before = ("ctx4", here / (re.sub(r"^(straight|curved30)-s(\d+)$", r"\1-seed\2", name) + ".json"))
     for model, q in (before, (new, p)):
         if not q.exists():
             continue
