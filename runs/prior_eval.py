@@ -29,7 +29,7 @@ from lab.suite import apply_condition
 
 
 def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, transform: str = "none",
-          condition: str | None = None) -> None:
+          condition: str | None = None, oracle: bool = False) -> None:
     cfg = Config()
     cfg.tiling.mode = "tiles"
     pipe = Pipeline(cfg)
@@ -52,7 +52,13 @@ def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, trans
         frame = cv2.resize(bgr, (round(s * aspect), s), interpolation=cv2.INTER_LINEAR)
         from edge.evidence import frame_quality
         verdicts.append(frame_quality(frame, cfg.quality).verdict == "no_rows")
-        if exg:  # a vegetation mask (classical excess green + Otsu) instead of the model's row mask
+        if oracle:  # the label itself as the mask (blurred 1 px, peak 1): the row stage's ceiling
+            ww, wh = pipe.work_size(frame.shape[1], frame.shape[0])
+            lm = cv2.resize(cv2.resize(gt.astype(np.float32), (frame.shape[1], s)), (ww, wh), interpolation=cv2.INTER_AREA)
+            lm = cv2.GaussianBlur(lm, (0, 0), 1.0)
+            masks.append(np.clip(lm / max(float(lm.max()), 1e-6), 0, 1).astype(np.float16))
+            verdicts[-1] = False
+        elif exg:  # a vegetation mask (classical excess green + Otsu) instead of the model's row mask
             ww, wh = pipe.work_size(frame.shape[1], frame.shape[0])
             veg = exg_otsu_mask(frame).astype(np.float32) / 255.0
             masks.append(cv2.resize(veg, (ww, wh), interpolation=cv2.INTER_AREA).astype(np.float16))
@@ -108,6 +114,7 @@ def main() -> int:
     c.add_argument("--limit", type=int)
     c.add_argument("--transform", default="none", choices=sorted(TRANSFORMS), help="as edge-eval --transform")
     c.add_argument("--exg", action="store_true", help="cache the classical vegetation mask instead of the model's")
+    c.add_argument("--oracle", action="store_true", help="cache the label itself as the mask (the row stage's ceiling)")
     c.add_argument("--condition", choices=sorted(CONDITIONS), help="a robustness-suite condition, as edge-suite applies it")
     sc = sub.add_parser("score")
     sc.add_argument("caches", type=Path, nargs="+")
@@ -115,7 +122,7 @@ def main() -> int:
     sc.add_argument("-v", action="store_true")
     a = ap.parse_args()
     if a.cmd == "cache":
-        cache(a.data_dir, a.out, a.limit, a.exg, a.transform, a.condition)
+        cache(a.data_dir, a.out, a.limit, a.exg, a.transform, a.condition, a.oracle)
     else:
         for p in a.caches:
             score(p, a.set, a.v)
