@@ -49,6 +49,12 @@ def _resumes(resumes: list[dict]) -> str:
     return f" Resumed {steps} (the cosine schedule follows the final epoch count from the resume on)."
 
 
+def _run_note(args: dict) -> str:
+    """The card's ' Run note: <note>.' sentence from a run's args.json (``--note`` of edge-train or
+    edge-soup), or an empty string."""
+    return f" Run note: {args['note']}." if args.get("note") else ""
+
+
 def _epoch_table(log: list[dict]) -> list[str]:
     """Markdown table of a training log (edge-train's log.jsonl), one row per epoch."""
     return ["| epoch | train loss | val loss | val IoU | threshold | s |", "|---|---|---|---|---|---|",
@@ -71,7 +77,7 @@ def _soup_sentence(args: dict, log: list[dict]) -> str:
             f"batch-norm statistics re-estimated on {args.get('recalib')} augmented training views (`{args.get('data')}` "
             f"train split and {', '.join(f'`{e}`' for e in args.get('extra', [])) or 'no extra folder'}, greyscale "
             f"{100 * float(args.get('grey', 0.3)):.0f} %, seed {args.get('seed')}); threshold chosen on val{val}. "
-            "Both parents are described below." + (f" Run note: {args['note']}." if args.get("note") else ""))
+            "Both parents are described below." + _run_note(args))
 
 
 def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
@@ -96,7 +102,7 @@ def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
            f"loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
            f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
            f"{len(log)} epochs; `{ckpt.name}` is epoch {ep['epoch']} (val IoU {ep['val_iou']:.3f})."
-           + _extras(args) + _resumes(args.get("resumes", [])) + (f" Run note: {args['note']}." if args.get("note") else ""), "",
+           + _extras(args) + _resumes(args.get("resumes", [])) + _run_note(args), "",
            *_epoch_table(log)]
     if args.get("init") and depth < 4:
         out += ["", *_parent_run(Path(args["init"]), depth + 1)]
@@ -174,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
                f"{args['seed']}, {len(log)} epochs run on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} (val IoU "
                f"{best['val_iou']:.3f} at threshold {best['val_threshold']})." + _extras(args) + _resumes(args.get("resumes", []))
                + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else "")
-               + (f" Run note: {args['note']}." if args.get("note") else ""), "",
+               + _run_note(args), "",
                AUGMENTATION.format(grey=100 * float(args.get("grey", 0.08))), "",
                *_epoch_table(log)]
         if args.get("init"):

@@ -19,12 +19,7 @@ set -euo pipefail
 RUN=runs/ctx4
 NAME=croprow-unet-edge16ctx4
 edge-export $RUN/best.pt --out edge/models --calib ../shared/crdld/unlabelled/image --calib-n 200 --val ../shared/crdld/val --name $NAME > runs/export-report.json
-edge-eval ../shared/crdld/val --out runs/eval-val --no-progress > runs/eval-val.txt
-edge-eval ../shared/crdld/val --out runs/eval-val-fp32 --model edge/models/croprow_unet_fp32.onnx --mode tiles --no-baseline --no-progress > runs/eval-val-fp32.txt
-for t in grey hue+30 hue-30 dark; do
-  edge-eval ../shared/crdld/val --out runs/eval-val-$t --transform $t --mode tiles --no-progress > runs/eval-val-$t.txt
-done
-edge-eval fixtures --out runs/eval-fixtures --no-progress > runs/eval-fixtures.txt
+runs/eval_model.sh   # val, fp32, grey / hue+30 / hue-30 / dark, fixtures
 edge-bench --replay fixtures/ --frames 200 --json runs/bench-fixtures.json --compare paper --no-progress > runs/bench-fixtures.txt
 python -m edge.rows --bench > runs/bench-rows.txt
 python runs/rows_fit_band_timing.py > runs/rows-fit-band-timing.txt

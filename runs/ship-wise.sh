@@ -19,12 +19,7 @@ edge-export runs/wise/best.pt --out edge/models --calib ../shared/crdld/unlabell
   --val ../shared/crdld/val --name croprow-unet-edge16ctx4-wise > runs/export-report.json
 # 4. evaluation: val, its colour variants, the fixtures, the full robustness suite (all 237 val images per
 #    condition, 7 rendered sets of 20 frames), the previous model's suite beside it
-edge-eval ../shared/crdld/val --out runs/eval-val --no-progress > runs/eval-val.txt
-edge-eval ../shared/crdld/val --out runs/eval-val-fp32 --model edge/models/croprow_unet_fp32.onnx --mode tiles --no-baseline --no-progress > runs/eval-val-fp32.txt
-for t in grey hue+30 hue-30 dark; do
-  edge-eval ../shared/crdld/val --out runs/eval-val-$t --transform $t --mode tiles --no-progress > runs/eval-val-$t.txt
-done
-edge-eval fixtures --out runs/eval-fixtures --no-progress > runs/eval-fixtures.txt
+runs/eval_model.sh   # val, fp32, grey / hue+30 / hue-30 / dark, fixtures
 edge-suite ../shared/crdld/val --out runs/suite-full --rendered 20 --render-dir /work/data/suite-render --no-progress
 git show 31e1a07:edge/models/croprow_unet_int8.onnx > /tmp/ctx4.onnx; git show 31e1a07:edge/models/model_card.json > /tmp/model_card.json
 edge-suite ../shared/crdld/val --out runs/suite-full-ctx4 --model /tmp/ctx4.onnx --rendered 20 --render-dir /work/data/suite-render --no-progress
