@@ -161,14 +161,10 @@ def _plant_size(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return out
 
 
-def augment(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.Generator,
-            rows: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """One random field-like view: another mount (with ``rows``), geometry (crop, aspect, rotation, flip),
-    then appearance (then hard sun and other cameras, when their probabilities are set).
-
-    img: (H, W, 3) BGR uint8; lab: (H, W) {0, 1}; rows: the label's row polylines (``label_rows``).
-    Returns (out, out, 3) uint8 and (out, out) {0, 1}.
-    """
+def augment_geometry(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.Generator,
+                     rows: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The scene part of one random view: another mount (with ``rows``), crop, aspect, rotation, flip and
+    plant size; image and label move together. Returns (out, out, 3) uint8 and (out, out) {0, 1}."""
     if spec.mount > 0 and rows is not None and len(rows) >= 2 and rng.random() < spec.mount:
         img, moved = warp_mount(img, rows, random_mount(rng), rng)
         lab = (draw_label(moved, (lab.shape[1], lab.shape[0])) > 127).astype(np.uint8)
@@ -177,6 +173,12 @@ def augment(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.
         img, lab = img[:, ::-1], lab[:, ::-1]
     if rng.random() < spec.plant_size:
         img = _plant_size(np.ascontiguousarray(img), rng)
+    return np.ascontiguousarray(img), np.ascontiguousarray(lab)
+
+
+def augment_appearance(img: np.ndarray, spec: AugmentSpec, rng: np.random.Generator) -> np.ndarray:
+    """The camera-and-light part of one random view (the label is unchanged): hue, saturation, contrast,
+    brightness, white balance, soft shadows, hard sun, other cameras, greyscale, blur, noise, JPEG."""
     hsv = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_BGR2HSV).astype(np.float32)
     dh = rng.integers(-spec.hue_small, spec.hue_small + 1)
     if rng.random() < spec.hue_shift:
@@ -206,7 +208,20 @@ def augment(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.
     if rng.random() < spec.jpeg:
         ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(40, 90))])
         img = cv2.imdecode(buf, cv2.IMREAD_COLOR)
-    return np.ascontiguousarray(img), np.ascontiguousarray(lab)
+    return np.ascontiguousarray(img)
+
+
+def augment(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.Generator,
+            rows: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """One random field-like view: ``augment_geometry`` (another mount with ``rows``, crop, aspect,
+    rotation, flip, plant size), then ``augment_appearance`` (light and camera; hard sun and other
+    cameras when their probabilities are set), drawing from ``rng`` in that order.
+
+    img: (H, W, 3) BGR uint8; lab: (H, W) {0, 1}; rows: the label's row polylines (``label_rows``).
+    Returns (out, out, 3) uint8 and (out, out) {0, 1}.
+    """
+    img, lab = augment_geometry(img, lab, spec, rng, rows)
+    return augment_appearance(img, spec, rng), lab
 
 
 def eval_view(img: np.ndarray, lab: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:

@@ -2,6 +2,13 @@
 
     edge-train --data ../shared/crdld --out runs/edge16 --epochs 40 --seed 0
 
+With ``--teacher T.pt --distill W`` every step also pulls the net's output on the augmented view
+towards the teacher's output on the same view before the light-and-camera augmentation (the same
+crop, mount and plants, the original colours): ``(1 - W) label loss + W teacher loss``. The net then
+learns to see under dusk, greyscale, hard sun or another camera what the teacher sees in the clean
+frame, and keeps the teacher's behaviour on clean frames (consistency distillation). The teacher loss
+is plain BCE against the teacher's probabilities (its minimum is the teacher's output itself).
+
 Writes to ``--out``: ``last.pt`` (every epoch; resumed automatically), ``best.pt`` (best val
 IoU at the best threshold), ``log.jsonl`` (one line per epoch: train/val loss, val IoU,
 accuracy, threshold), ``args.json``. Interrupt it at any time; the same command resumes.
@@ -12,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import pickle
 import sys
 import time
 from pathlib import Path
@@ -23,7 +31,7 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from edge.inference import preprocess
-from export.data import AugmentSpec, augment, eval_view, label_rows, load_split
+from export.data import AugmentSpec, augment_appearance, augment_geometry, eval_view, label_rows, load_split
 from export.model import SPECS, UNet, UNetSpec, count_parameters, init_state
 
 LOSSES = ("bce", "focal", "bce_dice", "centre")
@@ -148,6 +156,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          "is widened and missing context layers start as the identity, computing the same function at the start; ignored when --out holds last.pt, which resumes)")
     ap.add_argument("--grey", type=float, default=AugmentSpec.grey,
                     help="probability of a greyscale training view (robustness to other cameras)")
+    ap.add_argument("--teacher", type=Path, default=None,
+                    help="checkpoint whose output on each view before the light-and-camera augmentation is a second "
+                         "target (consistency distillation; see --distill)")
+    ap.add_argument("--distill", type=float, default=0.5,
+                    help="with --teacher: weight W of the teacher target, loss = (1 - W) label loss + W teacher loss")
     ap.add_argument("--no-progress", action="store_true")
     return ap.parse_args(argv)
 
@@ -207,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
                 ck = torch.load(args.init, map_location="cpu", weights_only=False)
                 init_spec = UNetSpec(**ck["spec"])
                 net.load_state_dict(init_state(ck["model"], init_spec, spec, args.seed))
-            except (OSError, KeyError, RuntimeError, TypeError, ValueError) as e:
+            except (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError) as e:
                 print(f"edge-train: --init {args.init}: {e}", file=sys.stderr)
                 return 2
             print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1}"
@@ -219,6 +232,25 @@ def main(argv: list[str] | None = None) -> int:
                                                         "extra_per_epoch": per_epoch_extra,
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
+    teacher = None
+    if args.teacher is not None:
+        if not 0 < args.distill <= 1:
+            print("edge-train: --distill must be in (0, 1]", file=sys.stderr)
+            return 2
+        try:
+            tk = torch.load(args.teacher, map_location="cpu", weights_only=False)
+            teacher = UNet(UNetSpec(**tk["spec"])).to(memory_format=torch.channels_last)
+            teacher.load_state_dict(tk["model"])
+        except (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError) as e:
+            print(f"edge-train: --teacher {args.teacher}: {e}", file=sys.stderr)
+            return 2
+        if teacher.spec.input_size != size:
+            print(f"edge-train: --teacher {args.teacher}: input size {teacher.spec.input_size} px, the net's is {size}",
+                  file=sys.stderr)
+            return 2
+        teacher.eval()
+        for p in teacher.parameters():
+            p.requires_grad_(False)
     aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera)
     for epoch in range(start_epoch, args.epochs):
         rng = np.random.default_rng([args.seed, epoch])
@@ -234,12 +266,21 @@ def main(argv: list[str] | None = None) -> int:
                    file=sys.stderr, dynamic_ncols=True)
         for s in bar:
             idx = order[s * args.batch:(s + 1) * args.batch]
-            views = [augment(tr_imgs[i], tr_labs[i], aug, rng, None if rows is None else rows[i]) for i in idx]
-            x = _to_tensor([v[0] for v in views], size)
-            y = torch.from_numpy(np.stack([v[1] for v in views])[:, None].astype(np.float32))
+            scenes, views = [], []  # per image: scene, then light and camera (the draw order of export.data.augment)
+            for i in idx:
+                scenes.append(augment_geometry(tr_imgs[i], tr_labs[i], aug, rng, None if rows is None else rows[i]))
+                views.append(augment_appearance(scenes[-1][0], aug, rng))
+            x = _to_tensor(views, size)
+            y = torch.from_numpy(np.stack([lb for _, lb in scenes])[:, None].astype(np.float32))
             for g in opt.param_groups:
                 g["lr"] = lr_at(epoch * steps_per_epoch + s, total_steps, args.lr, warmup=steps_per_epoch)
-            loss = loss_fn(net(x), y, args.loss, args.pos_weight)
+            logits = net(x)
+            loss = loss_fn(logits, y, args.loss, args.pos_weight)
+            if teacher is not None:
+                with torch.no_grad():
+                    target = torch.sigmoid(teacher(_to_tensor([im for im, _ in scenes], size)))
+                # plain BCE: its minimum is the teacher's probability itself (calibration and threshold carry over)
+                loss = (1 - args.distill) * loss + args.distill * F.binary_cross_entropy_with_logits(logits, target)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

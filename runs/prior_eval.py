@@ -78,7 +78,7 @@ def score(path: Path, sets: list[str], verbose: bool = False) -> dict:
         k, v = kv.split("=")
         sec, key = k.split(".")
         cur = getattr(getattr(cfg, sec), key)
-        val = v.lower() == "true" if isinstance(cur, bool) else type(cur)(v)
+        val = v.lower() == "true" if isinstance(cur, bool) else (float(v) if cur is None else type(cur)(v))
         setattr(getattr(cfg, sec), key, val)
     pipe = Pipeline(cfg)
     s, fw = int(z["size"]), int(z["frame_w"])

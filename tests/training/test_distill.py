@@ -1,0 +1,96 @@
+"""edge-train's consistency distillation (--teacher, --distill) and the two halves of the augmentation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch", reason="the train extra (torch) is not installed")
+
+from support.splits import make_split as _make_split  # noqa: E402
+
+from export import train  # noqa: E402
+from export.data import AugmentSpec, augment, augment_appearance, augment_geometry, eval_view, load_split  # noqa: E402
+from export.model import UNet, UNetSpec  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("distill")
+    _make_split(root / "train", 8, 0)
+    _make_split(root / "val", 4, 1)
+    return root
+
+
+def test_augment_is_the_scene_then_light_and_camera_from_one_stream(data: Path) -> None:
+    imgs, labs = load_split(data / "train", limit=1)
+    spec = AugmentSpec(out_size=128, hard_sun=1.0, camera=1.0, grey=0.5)
+    for seed in range(4):
+        img, lab = augment(imgs[0], labs[0], spec, np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        scene, lab2 = augment_geometry(imgs[0], labs[0], spec, rng)
+        assert np.array_equal(augment_appearance(scene, spec, rng), img) and np.array_equal(lab2, lab)
+        assert not np.array_equal(scene, img)  # the light-and-camera half changed the scene's pixels
+
+
+def _load(path: Path) -> UNet:
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    net = UNet(UNetSpec(**ck["spec"]))
+    net.load_state_dict(ck["model"])
+    return net.eval()
+
+
+@torch.no_grad()
+def _probs(net: UNet, data: Path) -> np.ndarray:
+    imgs, labs = load_split(data / "val")
+    size = net.spec.input_size
+    x = torch.from_numpy(train.preprocess([eval_view(i, lb, size)[0] for i, lb in zip(imgs, labs, strict=True)], size))
+    return torch.sigmoid(net(x)).numpy()
+
+
+def _blank_labels(data: Path, root: Path) -> Path:
+    """The split's images with empty labels: whatever rows a net learns from it come from the teacher."""
+    import shutil
+
+    import cv2
+
+    shutil.copytree(data / "val", root / "val")
+    shutil.copytree(data / "train" / "image", root / "train" / "image")
+    (root / "train" / "label").mkdir()
+    for p in (data / "train" / "label").iterdir():
+        cv2.imwrite(str(root / "train" / "label" / p.name), np.zeros((256, 256), np.uint8))
+    return root
+
+
+def test_the_teacher_target_pulls_the_net_towards_the_teacher(data: Path, tmp_path: Path) -> None:
+    common = ["--spec", "tiny", "--batch", "4", "--no-progress", "--lr", "5e-3", "--epochs", "20"]
+    assert train.main([*common, "--data", str(data), "--out", str(tmp_path / "teacher"), "--seed", "1"]) == 0
+    teacher = tmp_path / "teacher" / "last.pt"
+    blank = _blank_labels(data, tmp_path / "blank")
+    # nets of another seed on images with empty labels: the label alone teaches "no rows"; with W = 1 (no
+    # label term) under strong light and camera changes, the teacher's rows are learnt
+    student = ["--data", str(blank), "--seed", "9", "--grey", "0.5", "--camera", "0.5", "--hard-sun", "0.5"]
+    assert train.main([*common, *student, "--out", str(tmp_path / "labels")]) == 0
+    assert train.main([*common, *student, "--out", str(tmp_path / "student"), "--teacher", str(teacher),
+                       "--distill", "1"]) == 0
+    t = _probs(_load(teacher), data)
+    from_labels = np.abs(_probs(_load(tmp_path / "labels" / "last.pt"), data) - t).mean()
+    from_teacher = np.abs(_probs(_load(tmp_path / "student" / "last.pt"), data) - t).mean()
+    assert from_teacher < 0.6 * from_labels, (from_labels, from_teacher)
+    # and the teacher's rows, not a blur: its row pixels stand out in the student's output
+    s = _probs(_load(tmp_path / "student" / "last.pt"), data)
+    assert s[t > 0.7].mean() > s[t < 0.3].mean() + 0.2
+
+
+def test_a_bad_teacher_or_weight_is_one_line_and_exit_2(data: Path, tmp_path: Path, capsys) -> None:
+    common = ["--data", str(data), "--spec", "tiny", "--no-progress", "--epochs", "1", "--out", str(tmp_path / "r")]
+    assert train.main([*common, "--teacher", str(tmp_path / "missing.pt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "missing.pt" in err and "--teacher" in err and len(err.splitlines()) == 1
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    assert train.main([*common, "--teacher", str(tmp_path / "junk.pt")]) == 2
+    assert "junk.pt" in capsys.readouterr().err
+    assert train.main([*common, "--teacher", str(tmp_path / "junk.pt"), "--distill", "0"]) == 2
+    assert "--distill" in capsys.readouterr().err
