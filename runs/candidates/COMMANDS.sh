@@ -40,3 +40,22 @@ python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json run
 edge-suite ../shared/crdld/val --out runs/candidates/wg4-30/suite-full --rendered 20 --render-dir /work/data/suite-render
 python3 runs/candidates/compare.py runs/suite-full-ctx4/suite.json runs/suite-full/suite.json runs/candidates/wg4-30/suite-full/suite.json > runs/candidates/compare-full-wg4.txt
 # not shipped (docs/experiments.md); edge/models was restored to wise (sha256 281f567e314f).
+# Round 4 (2026-12-15 16:00-16:46 UTC, quiet machine but for the training runs): dist1 (runs/dist1/COMMAND.txt: consistency distillation from
+# wise), its best-val-IoU epoch (2), its last epoch (6; runs/dist1/final.pt = those weights) and averaged back into wise.
+edge-soup runs/wise/best.pt runs/dist1/final.pt --alpha 0.5 --out /work/cand/wd-50/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+for pair in "dist1-e2 runs/dist1/best.pt" "dist1 runs/dist1/final.pt" "wd-50 /work/cand/wd-50/run/best.pt"; do
+  set -- $pair; d=/work/cand/$1
+  edge-export $2 --out $d/models --calib ../shared/crdld/unlabelled/image --val ../shared/crdld/val --val-limit 20 --name $1
+  edge-eval ../shared/crdld/val --model $d/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out runs/candidates/$1/eval-val --no-progress
+  edge-suite ../shared/crdld/val --out runs/candidates/$1/suite --limit 20 --rendered 20 --render-dir /work/data/suite-render \
+    --model $d/models/croprow_unet_int8.onnx --no-progress
+done
+# dist2 (runs/dist2/COMMAND.txt: distillation on CRDLD + pseudo-labels only, no renders, no mount; final.pt = epoch 4),
+# exported, val and suite as in the loop above, plus greyscale val:
+edge-eval ../shared/crdld/val --model /work/cand/dist2/models/croprow_unet_int8.onnx --transform grey --mode tiles --no-baseline \
+  --out runs/candidates/dist2/eval-val-grey --no-progress
+# d12: 0.5 dist1 + 0.5 dist2, BN re-estimated on their data; exported and val as in the loop (val only: worse there)
+edge-soup runs/dist1/final.pt runs/dist2/final.pt --alpha 0.5 --out /work/cand/d12/run --data ../shared/crdld \
+  --extra /work/data/render-dr1 --extra /work/data/pseudo1 --recalib 512
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist1-e2,dist1,wd-50,dist2}/suite/suite.json > runs/candidates/compare-dist1.txt
+# none shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
