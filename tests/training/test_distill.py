@@ -9,19 +9,9 @@ import pytest
 
 torch = pytest.importorskip("torch", reason="the train extra (torch) is not installed")
 
-from support.splits import make_split as _make_split  # noqa: E402
-
 from export import train  # noqa: E402
 from export.data import AugmentSpec, augment, augment_appearance, augment_geometry, eval_view, load_split  # noqa: E402
 from export.model import UNet, UNetSpec  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("distill")
-    _make_split(root / "train", 8, 0)
-    _make_split(root / "val", 4, 1)
-    return root
 
 
 def test_augment_is_the_scene_then_light_and_camera_from_one_stream(data: Path) -> None:

@@ -10,19 +10,9 @@ import pytest
 
 torch = pytest.importorskip("torch", reason="the train extra (torch) is not installed")
 
-from support.splits import make_split as _make_split  # noqa: E402
-
 from export import onnx_export, train  # noqa: E402
 from export.data import AugmentSpec, augment, load_split  # noqa: E402
 from export.model import SPECS, ProbabilityHead, UNet  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("crdld")
-    _make_split(root / "train", 8, 0)
-    _make_split(root / "val", 4, 1)
-    return root
 
 
 def test_augment_keeps_label_aligned_and_sized(data: Path) -> None:
