@@ -54,6 +54,10 @@ done
 # exported, val and suite as in the loop above, plus greyscale val:
 edge-eval ../shared/crdld/val --model /work/cand/dist2/models/croprow_unet_int8.onnx --transform grey --mode tiles --no-baseline \
   --out runs/candidates/dist2/eval-val-grey --no-progress
+# dist2 on the full suite (237 images per condition), beside wise and wg4-30:
+edge-suite ../shared/crdld/val --out runs/candidates/dist2/suite-full --rendered 20 --render-dir /work/data/suite-render \
+  --model /work/cand/dist2/models/croprow_unet_int8.onnx --no-progress
+python3 runs/candidates/compare.py runs/suite-full/suite.json runs/candidates/{wg4-30,dist2}/suite-full/suite.json > runs/candidates/compare-full-dist2.txt
 # d12: 0.5 dist1 + 0.5 dist2, BN re-estimated on their data; exported and val as in the loop (val only: worse there)
 edge-soup runs/dist1/final.pt runs/dist2/final.pt --alpha 0.5 --out /work/cand/d12/run --data ../shared/crdld \
   --extra /work/data/render-dr1 --extra /work/data/pseudo1 --recalib 512
