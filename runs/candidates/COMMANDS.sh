@@ -61,5 +61,6 @@ python3 runs/candidates/compare.py runs/suite-full/suite.json runs/candidates/{w
 # d12: 0.5 dist1 + 0.5 dist2, BN re-estimated on their data; exported and val as in the loop (val only: worse there)
 edge-soup runs/dist1/final.pt runs/dist2/final.pt --alpha 0.5 --out /work/cand/d12/run --data ../shared/crdld \
   --extra /work/data/render-dr1 --extra /work/data/pseudo1 --recalib 512
-python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist1-e2,dist1,wd-50,dist2}/suite/suite.json > runs/candidates/compare-dist1.txt
+# dist3 (runs/dist3/COMMAND.txt: dist2's recipe with the renders back; final.pt = epoch 4): export, val, suite as in the loop
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist1-e2,dist1,wd-50,dist2,dist3}/suite/suite.json > runs/candidates/compare-dist1.txt
 # none shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
