@@ -185,6 +185,25 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as e:
         print(f"edge-train: {e}", file=sys.stderr)
         return 2
+    teacher = None
+    if args.teacher is not None:
+        if not 0 < args.distill <= 1:
+            print("edge-train: --distill must be in (0, 1]", file=sys.stderr)
+            return 2
+        try:
+            tk = torch.load(args.teacher, map_location="cpu", weights_only=False)
+            teacher = UNet(UNetSpec(**tk["spec"])).to(memory_format=torch.channels_last)
+            teacher.load_state_dict(tk["model"])
+        except (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError) as e:
+            print(f"edge-train: --teacher {args.teacher}: {e}", file=sys.stderr)
+            return 2
+        if teacher.spec.input_size != size:
+            print(f"edge-train: --teacher {args.teacher}: input size {teacher.spec.input_size} px, the net's is {size}",
+                  file=sys.stderr)
+            return 2
+        teacher.eval()
+        for p in teacher.parameters():
+            p.requires_grad_(False)
     n_extra = len(tr_imgs) - n_main
     per_epoch_extra = n_extra
     if args.extra_share is not None:
@@ -232,25 +251,6 @@ def main(argv: list[str] | None = None) -> int:
                                                         "extra_per_epoch": per_epoch_extra,
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
-    teacher = None
-    if args.teacher is not None:
-        if not 0 < args.distill <= 1:
-            print("edge-train: --distill must be in (0, 1]", file=sys.stderr)
-            return 2
-        try:
-            tk = torch.load(args.teacher, map_location="cpu", weights_only=False)
-            teacher = UNet(UNetSpec(**tk["spec"])).to(memory_format=torch.channels_last)
-            teacher.load_state_dict(tk["model"])
-        except (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError) as e:
-            print(f"edge-train: --teacher {args.teacher}: {e}", file=sys.stderr)
-            return 2
-        if teacher.spec.input_size != size:
-            print(f"edge-train: --teacher {args.teacher}: input size {teacher.spec.input_size} px, the net's is {size}",
-                  file=sys.stderr)
-            return 2
-        teacher.eval()
-        for p in teacher.parameters():
-            p.requires_grad_(False)
     aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera)
     for epoch in range(start_epoch, args.epochs):
         rng = np.random.default_rng([args.seed, epoch])

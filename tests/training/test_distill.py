@@ -79,6 +79,7 @@ def test_a_bad_teacher_or_weight_is_one_line_and_exit_2(data: Path, tmp_path: Pa
     assert train.main([*common, "--teacher", str(tmp_path / "missing.pt")]) == 2
     err = capsys.readouterr().err.strip()
     assert "missing.pt" in err and "--teacher" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "r" / "args.json").exists()  # refused before the run folder gets a record
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     assert train.main([*common, "--teacher", str(tmp_path / "junk.pt")]) == 2
     assert "junk.pt" in capsys.readouterr().err
