@@ -6,7 +6,9 @@ Input (N, 3, S, S) float32 from ``edge.inference.preprocess``; output (N, 1, S, 
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import torch
 from torch import nn
@@ -96,6 +98,19 @@ class ProbabilityHead(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.net(x))
+
+
+#: what ``torch.load`` and ``load_net`` raise on a file that is missing, truncated or not an edge-train checkpoint
+CHECKPOINT_ERRORS = (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError)
+
+
+def load_net(path: Path) -> tuple[UNet, dict]:
+    """The U-Net of an edge-train / edge-soup checkpoint (its ``spec`` and ``model`` weights) in eval mode,
+    and the checkpoint dict. Raises one of ``CHECKPOINT_ERRORS``."""
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    net = UNet(UNetSpec(**ck["spec"]))
+    net.load_state_dict(ck["model"])
+    return net.eval(), ck
 
 
 def count_parameters(net: nn.Module) -> int:

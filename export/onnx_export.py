@@ -38,12 +38,10 @@ def export_fp32(ckpt_path: Path, out_path: Path) -> dict:
     """Checkpoint -> single-file fp32 ONNX with a dynamic batch axis. Returns checkpoint metadata."""
     import torch
 
-    from export.model import ProbabilityHead, UNet, UNetSpec
+    from export.model import ProbabilityHead, UNetSpec, load_net
 
-    ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+    net, ck = load_net(ckpt_path)
     spec = UNetSpec(**ck["spec"])
-    net = UNet(spec)
-    net.load_state_dict(ck["model"])
     model = ProbabilityHead(net).eval()
     x = torch.zeros(2, 3, spec.input_size, spec.input_size)
     out_path.parent.mkdir(parents=True, exist_ok=True)

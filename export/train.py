@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import pickle
 import sys
 import time
 from pathlib import Path
@@ -32,7 +31,7 @@ from tqdm import tqdm
 
 from edge.inference import preprocess
 from export.data import AugmentSpec, augment_appearance, augment_geometry, eval_view, label_rows, load_split
-from export.model import SPECS, UNet, UNetSpec, count_parameters, init_state
+from export.model import CHECKPOINT_ERRORS, SPECS, UNet, UNetSpec, count_parameters, init_state, load_net
 
 LOSSES = ("bce", "focal", "bce_dice", "centre")
 CENTRE_SIGMA_PX = 1.5  # ``centre`` loss: width of the soft target around the label's centre lines, px at the input size
@@ -191,17 +190,14 @@ def main(argv: list[str] | None = None) -> int:
             print("edge-train: --distill must be in (0, 1]", file=sys.stderr)
             return 2
         try:
-            tk = torch.load(args.teacher, map_location="cpu", weights_only=False)
-            teacher = UNet(UNetSpec(**tk["spec"])).to(memory_format=torch.channels_last)
-            teacher.load_state_dict(tk["model"])
-        except (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError) as e:
+            teacher = load_net(args.teacher)[0].to(memory_format=torch.channels_last)
+        except CHECKPOINT_ERRORS as e:
             print(f"edge-train: --teacher {args.teacher}: {e}", file=sys.stderr)
             return 2
         if teacher.spec.input_size != size:
             print(f"edge-train: --teacher {args.teacher}: input size {teacher.spec.input_size} px, the net's is {size}",
                   file=sys.stderr)
             return 2
-        teacher.eval()
         for p in teacher.parameters():
             p.requires_grad_(False)
     n_extra = len(tr_imgs) - n_main
@@ -239,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
                 ck = torch.load(args.init, map_location="cpu", weights_only=False)
                 init_spec = UNetSpec(**ck["spec"])
                 net.load_state_dict(init_state(ck["model"], init_spec, spec, args.seed))
-            except (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError) as e:
+            except CHECKPOINT_ERRORS as e:
                 print(f"edge-train: --init {args.init}: {e}", file=sys.stderr)
                 return 2
             print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1}"

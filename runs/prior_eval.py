@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -71,7 +72,10 @@ def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, trans
     print(f"{out}: {len(masks)} masks {masks[0].shape}")
 
 
-def score(path: Path, sets: list[str], verbose: bool = False) -> dict:
+def score(path: Path, sets: list[str], verbose: bool = False,
+          factor: Callable[[np.ndarray], float] | None = None) -> dict:
+    """Aggregate metrics of the cached masks at the settings ``sets``; with ``factor``, each mask's rows are
+    found at the threshold times factor(mask) (the probability metrics stay at the threshold)."""
     z = np.load(path)
     cfg = Config()
     for kv in sets:
@@ -86,9 +90,13 @@ def score(path: Path, sets: list[str], verbose: bool = False) -> dict:
     for i in range(len(z["masks"])):
         m = z["masks"][i].astype(np.float32)
         gt = np.unpackbits(z["gts"][i])[: s * s].reshape(s, s)
+        base = pipe.threshold
+        if factor is not None:
+            pipe.threshold = base * factor(m)
         t0 = time.perf_counter()
         rows = pipe.rows(m, (fw, s))
         t_rows += time.perf_counter() - t0
+        pipe.threshold = base
         if z["no_rows"][i]:
             rows = []
         rows = [r.scaled(s / fw, 1.0) for r in rows]

@@ -11,7 +11,7 @@ torch = pytest.importorskip("torch", reason="the train extra (torch) is not inst
 
 from export import train  # noqa: E402
 from export.data import AugmentSpec, augment, augment_appearance, augment_geometry, eval_view, load_split  # noqa: E402
-from export.model import UNet, UNetSpec  # noqa: E402
+from export.model import UNet, load_net  # noqa: E402
 
 
 def test_augment_is_the_scene_then_light_and_camera_from_one_stream(data: Path) -> None:
@@ -23,13 +23,6 @@ def test_augment_is_the_scene_then_light_and_camera_from_one_stream(data: Path) 
         scene, lab2 = augment_geometry(imgs[0], labs[0], spec, rng)
         assert np.array_equal(augment_appearance(scene, spec, rng), img) and np.array_equal(lab2, lab)
         assert not np.array_equal(scene, img)  # the light-and-camera half changed the scene's pixels
-
-
-def _load(path: Path) -> UNet:
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    net = UNet(UNetSpec(**ck["spec"]))
-    net.load_state_dict(ck["model"])
-    return net.eval()
 
 
 @torch.no_grad()
@@ -65,12 +58,12 @@ def test_the_teacher_target_pulls_the_net_towards_the_teacher(data: Path, tmp_pa
     assert train.main([*common, *student, "--out", str(tmp_path / "labels")]) == 0
     assert train.main([*common, *student, "--out", str(tmp_path / "student"), "--teacher", str(teacher),
                        "--distill", "1"]) == 0
-    t = _probs(_load(teacher), data)
-    from_labels = np.abs(_probs(_load(tmp_path / "labels" / "last.pt"), data) - t).mean()
-    from_teacher = np.abs(_probs(_load(tmp_path / "student" / "last.pt"), data) - t).mean()
+    t = _probs(load_net(teacher)[0], data)
+    from_labels = np.abs(_probs(load_net(tmp_path / "labels" / "last.pt")[0], data) - t).mean()
+    s = _probs(load_net(tmp_path / "student" / "last.pt")[0], data)
+    from_teacher = np.abs(s - t).mean()
     assert from_teacher < 0.6 * from_labels, (from_labels, from_teacher)
     # and the teacher's rows, not a blur: its row pixels stand out in the student's output
-    s = _probs(_load(tmp_path / "student" / "last.pt"), data)
     assert s[t > 0.7].mean() > s[t < 0.3].mean() + 0.2
 
 
