@@ -779,7 +779,8 @@ class FieldRenderer:
         shift = 3
         sc = float(1 << shift)
         pts_all = np.stack([uu, vv], axis=-1) * sc
-        pts_all = np.clip(pts_all, -4 * w * sc, 4 * w * sc).astype(np.int32)
+        # leaves behind the camera are NaN here; they are never drawn (``good``), but cast them cleanly
+        pts_all = np.clip(np.nan_to_num(pts_all, nan=0.0), -4 * w * sc, 4 * w * sc).astype(np.int32)
         sh = looks_shine[:, None] * np.array([0.5, -0.5])[None, :]
         cols = np.clip(colour[:, None, :] * (shade * (1.0 + sh))[..., None], 0, 255).tolist()   # (L, 2, 3)
         mids = np.clip(colour * shade.mean(axis=1, keepdims=True) * 1.15, 0, 255).tolist()
