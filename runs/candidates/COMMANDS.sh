@@ -64,3 +64,13 @@ edge-soup runs/dist1/final.pt runs/dist2/final.pt --alpha 0.5 --out /work/cand/d
 # dist3 (runs/dist3/COMMAND.txt: dist2's recipe with the renders back; final.pt = epoch 4): export, val, suite as in the loop
 python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist1-e2,dist1,wd-50,dist2,dist3}/suite/suite.json > runs/candidates/compare-dist1.txt
 # none shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
+# Round 5 (2026-12-19/20 UTC, a new 2-core AMD EPYC machine, load 2-4 from the training and a render job): dist2b
+# (runs/dist2b/COMMAND.txt: dist2's recipe rerun, dist2's weights were not kept) and its weight averages with wise.
+edge-soup runs/wise/best.pt runs/dist2b/last.pt --alpha 0.5 --out /work/cand/wd2-50/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+edge-soup runs/wise/best.pt runs/dist2b/last.pt --alpha 0.3 --out /work/cand/wd2-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+for pair in "wd2-50 /work/cand/wd2-50/run/best.pt" "wd2-30 /work/cand/wd2-30/run/best.pt" "dist2b runs/dist2b/last.pt"; do
+  set -- $pair; bash runs/candidates/score.sh $1 $2      # export, val, the 20-image suite (the loop above)
+done
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{wd2-50,wd2-30,dist2b}/suite/suite.json \
+  runs/candidates/dist2/suite/suite.json > runs/candidates/compare-dist2b.txt
+# none shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
