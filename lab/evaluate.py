@@ -8,6 +8,9 @@ runs through ``edge.pipeline.Pipeline`` exactly as the daemon runs frames. CRDLD
 camera's aspect (910x512) and the pipeline then tiles it (two 512x512 tiles) or squashes it back
 (one tile), as a live frame would be; the predicted mask and rows are mapped back to the
 label's square frame for scoring. Metrics (``lab.metrics``) are computed at ``--size`` (512).
+``--aspect auto`` (the default) does that for square images only and runs any other image at its
+own aspect (a folder of 4:3 or 16:9 frames at their own size); ``--aspect 16:9`` forces the
+restore for every image, ``--aspect none`` runs every image square.
 
 Writes to ``--out``: ``metrics.json`` (every table), ``per_image.jsonl``, ``report.md``,
 ``overlays_worst.png`` / ``overlays_best.png`` (prediction, rows, ground truth) and
@@ -82,12 +85,36 @@ def fixture_items(data_dir: Path) -> tuple[list[tuple[Path, np.ndarray | None]],
     return items, cats, w / h
 
 
-def parse_aspect(text: str) -> float | None:
-    """'16:9' -> 1.777..; 'none' or '1:1' -> None (keep the image as it is)."""
-    if text.lower() in ("none", "keep", "1:1"):
+#: ``--aspect auto``: a square image is a 16:9 frame squashed the CRDLD way; any other runs at its own aspect
+AUTO = "auto"
+CRDLD_ASPECT = 16 / 9
+
+
+def parse_aspect(text: str) -> float | str | None:
+    """'16:9' -> 1.777..; 'none' or '1:1' -> None (keep the image as it is); 'auto' -> ``AUTO``.
+
+    Raises ``argparse.ArgumentTypeError`` (one line) for anything else.
+    """
+    t = text.strip().lower()
+    if t in ("none", "keep", "1:1"):
         return None
-    a, b = text.split(":")
-    return float(a) / float(b)
+    if t == AUTO:
+        return AUTO
+    try:
+        a, b = (float(v) for v in t.split(":"))
+    except ValueError:
+        a = b = float("nan")
+    if not (np.isfinite(a) and np.isfinite(b) and a > 0 and b > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected W:H (e.g. 16:9), 'auto' or 'none'")
+    return a / b
+
+
+def image_aspect(aspect: float | str | None, width: int, height: int) -> float | None:
+    """The aspect an image of ``width`` x ``height`` px is run at: ``aspect`` itself, or for ``AUTO``
+    16:9 when the image is square (CRDLD's squashed frames) and the image's own w / h otherwise."""
+    if aspect != AUTO:
+        return aspect
+    return CRDLD_ASPECT if width == height else width / height
 
 
 #: appearance changes for the "other fields" check: (H, W, 3) BGR uint8 -> same
@@ -130,13 +157,17 @@ class Evaluator:
     def methods(self) -> list[str]:
         return [f"unet-{m}" for m in self.pipelines] + (["exg-otsu-hough"] if self.baseline else [])
 
-    def predict(self, bgr: np.ndarray) -> dict[str, tuple[np.ndarray, list[Row], float]]:
-        """image (size x size BGR) -> {method: (prob mask at size x size, rows in its px, threshold)}."""
+    def predict(self, bgr: np.ndarray, aspect: float | None | str = AUTO
+                ) -> dict[str, tuple[np.ndarray, list[Row], float]]:
+        """image (size x size BGR) -> {method: (prob mask at size x size, rows in its px, threshold)}.
+        ``aspect``: w / h the image is restored to before the pipeline (None: run it square); the
+        default uses the evaluator's own."""
         s = self.size
         out = {}
         frame_img = bgr
-        if self.aspect is not None:
-            frame_img = cv2.resize(bgr, (round(s * self.aspect), s), interpolation=cv2.INTER_LINEAR)
+        aspect = self.aspect if aspect == AUTO else aspect
+        if aspect is not None:
+            frame_img = cv2.resize(bgr, (round(s * aspect), s), interpolation=cv2.INTER_LINEAR)
         fh, fw = frame_img.shape[:2]
         for mode, pipe in self.pipelines.items():
             pipe.steering.reset()
@@ -207,7 +238,7 @@ def _plot_errors(per_image: list[dict], methods: list[str], path: Path) -> bool:
 
 
 def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: bool, categories: dict[str, list[str]] | None,
-        size: int = 512, aspect: float | None = 16 / 9, limit: int | None = None, progress: bool = True,
+        size: int = 512, aspect: float | str | None = AUTO, limit: int | None = None, progress: bool = True,
         n_overlays: int = 8, transform: str = "none") -> dict:
     if data_dir.suffix.lower() == ".mcap":
         from edge.record import mcap_eval_items
@@ -220,7 +251,8 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
         categories = categories or fx_cats
     else:
         items = list_labelled(data_dir)[:limit]
-    ev = Evaluator(cfg, modes, baseline, size, aspect)
+    ev = Evaluator(cfg, modes, baseline, size, None if aspect == AUTO else aspect)
+    used: set[float | None] = set()  # the aspects images were run at
     methods = ev.methods()
     per_image: list[dict] = []
     results: dict[str, list] = {m: [] for m in methods}
@@ -237,11 +269,13 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
             print(f"edge-eval: {img_path if bgr is None or lab_path is None else lab_path}: {why}, skipped", file=sys.stderr)
             failed.append({"image": img_path.name, "reason": why})
             continue
+        run_aspect = image_aspect(aspect, bgr.shape[1], bgr.shape[0])
+        used.add(None if run_aspect is None else round(run_aspect, 3))
         bgr = cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA) if bgr.shape[:2] != (size, size) else bgr
         bgr = TRANSFORMS[transform](bgr)
         gt = (cv2.resize(lab, (size, size), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8)
         gt_rows = metrics.gt_rows_from_label(gt)
-        preds = ev.predict(bgr)
+        preds = ev.predict(bgr, run_aspect)
         rec = {"image": img_path.name, "categories": (categories or {}).get(img_path.name, []), "metrics": {}}
         for meth, (prob, rows, thr) in preds.items():
             m = metrics.image_metrics(prob, gt, threshold=thr, pred_rows=rows, gt_rows=gt_rows, name=img_path.name)
@@ -266,7 +300,7 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = {
         "data": str(data_dir), "images": len(per_image), "failed": failed, "size": size,
-        "aspect": aspect, "transform": transform, "model": {"name": ev.model_info.name, "path": str(ev.model_info.path), "sha256": ev.model_info.sha256,
+        "aspect": aspect, "aspects_run": sorted(used, key=lambda v: -1.0 if v is None else v), "transform": transform, "model": {"name": ev.model_info.name, "path": str(ev.model_info.path), "sha256": ev.model_info.sha256,
                                     "threshold": ev.threshold}, "rows": ev.rows_cfg.model_dump(), "tables": tables,
         "notes": "angle error: the paper's text definition in true degrees (not /10); IoU and accuracy: hard masks at "
                  "the model threshold (not soft IoU); angle cov (angle_defined_share): share of images where it is defined.",
@@ -284,7 +318,7 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
     md = [f"# edge-eval: {data_dir}", "",
           f"Model `{ev.model_info.name}` (`{ev.model_info.path.name}`, sha256 {ev.model_info.sha256}), threshold {ev.threshold:.2f}; "
           f"{len(per_image)} images ({len(failed)} skipped); metrics at {size}x{size}; aspect restored before the pipeline: "
-          f"{'none' if aspect is None else f'{aspect:.3f}'}; appearance transform: {transform}.", "", summary["notes"], ""]
+          f"{_aspect_text(aspect, used)}; appearance transform: {transform}.", "", summary["notes"], ""]
     for title, table in tables.items():
         md.append(_format_table(title, table))
     md += ["Overlays: prediction red, predicted rows yellow, ground-truth rows green.", "",
@@ -295,6 +329,14 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
     print("\n".join(_format_table(t, tab) for t, tab in tables.items()))
     print(f"wrote {out_dir}/report.md, metrics.json, per_image.jsonl, overlays and plots", file=sys.stderr)
     return summary
+
+
+def _aspect_text(aspect: float | str | None, used: set[float | None]) -> str:
+    """The report's words for the aspect the images were run at."""
+    shown = ", ".join("none" if v is None else f"{v:.3f}" for v in sorted(used, key=lambda v: -1.0 if v is None else v))
+    if aspect == AUTO:
+        return f"auto (16:9 for square images, else the image's own: {shown or 'no image'})"
+    return "none" if aspect is None else f"{aspect:.3f}"
 
 
 def config_from_args(a: argparse.Namespace) -> Config:
@@ -323,7 +365,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", type=Path)
     ap.add_argument("--mode", choices=["tiles", "squash", "both"], default="both")
     ap.add_argument("--no-baseline", action="store_true", help="skip the excess-green + Otsu + Hough baseline")
-    ap.add_argument("--aspect", default="16:9", help="aspect to restore before the pipeline ('none' keeps the image)")
+    ap.add_argument("--aspect", type=parse_aspect, default=AUTO,
+                    help="W:H to restore before the pipeline; auto (default): 16:9 for square images (CRDLD's squashed "
+                         "frames), the image's own aspect for any other; none: run every image square")
     ap.add_argument("--size", type=int, default=512, help="square size metrics are computed at, px")
     ap.add_argument("--limit", type=int)
     ap.add_argument("--transform", choices=sorted(TRANSFORMS), default="none",
@@ -352,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
         except OSError as e:
             print(f"edge-eval: {a.out}: cannot write the report there: {e.strerror or e}", file=sys.stderr)
             return 2
-        run(a.data_dir, a.out, cfg, modes, not a.no_baseline, cats, size=a.size, aspect=parse_aspect(a.aspect),
+        run(a.data_dir, a.out, cfg, modes, not a.no_baseline, cats, size=a.size, aspect=a.aspect,
             limit=a.limit, progress=not a.no_progress, transform=a.transform)
     except (ConfigError, ModelError, FileNotFoundError) as e:
         print(f"edge-eval: {e}", file=sys.stderr)

@@ -54,3 +54,66 @@ def test_eval_labelled_folder_with_categories_and_a_bad_file(tmp_path, default_m
     assert m["images"] == 2 and [f["image"] for f in m["failed"]] == ["c.png"]
     assert m["tables"]["weeds"]["unet-tiles"]["n_images"] == 2
     assert m["tables"]["shadows"]["unet-tiles"]["n_images"] == 1
+
+
+def _folder(root: Path, frame: np.ndarray, lab: np.ndarray, names: tuple[str, ...]) -> Path:
+    (root / "image").mkdir(parents=True)
+    (root / "label").mkdir()
+    for name in names:
+        cv2.imwrite(str(root / "image" / name), frame)
+        cv2.imwrite(str(root / "label" / name), lab)
+    return root
+
+
+def _fixture_frame_and_label(width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first fixture frame and its rows as a label, cropped to ``width`` px about the centre."""
+    frame = cv2.imread(str(FIXTURES / "frames" / "000000.jpg"))
+    gt = json.loads((FIXTURES / "ground_truth.json").read_text())["frames"][0]
+    lab = np.zeros(frame.shape[:2], np.uint8)
+    for r in gt["rows"]:
+        cv2.polylines(lab, [np.round(np.asarray(r["points"])).astype(np.int32)], False, 255, 10)
+    x0 = (frame.shape[1] - width) // 2
+    return np.ascontiguousarray(frame[:, x0:x0 + width]), np.ascontiguousarray(lab[:, x0:x0 + width])
+
+
+def test_aspect_auto_runs_each_image_at_its_own_aspect(tmp_path, default_model, monkeypatch):
+    """A 4:3 frame runs at 4:3 (not stretched to CRDLD's 16:9), a square image is restored to 16:9
+    (CRDLD's squashed frames), and --aspect 16:9 still forces the restore."""
+    from edge.pipeline import Pipeline
+
+    seen: list[tuple[int, int]] = []
+    real = Pipeline.process
+
+    def spy(self, frame, *a, **kw):
+        seen.append(frame.bgr.shape[:2])
+        return real(self, frame, *a, **kw)
+
+    monkeypatch.setattr(Pipeline, "process", spy)
+    cfg = Config()
+    cfg.model.path = default_model
+    frame, lab = _fixture_frame_and_label(960)                      # 960x720: 4:3
+    four3 = _folder(tmp_path / "four3", frame, lab, ("a.png",))
+    square = _folder(tmp_path / "square", cv2.resize(frame, (512, 512)), cv2.resize(lab, (512, 512)), ("s.png",))
+    m = evaluate.run(four3, tmp_path / "o1", cfg, ["tiles"], False, None, progress=False, n_overlays=1)
+    assert m["aspect"] == "auto" and m["aspects_run"] == [1.333] and seen[-1] == (512, 683)
+    assert "the image's own: 1.333" in (tmp_path / "o1" / "report.md").read_text()
+    m = evaluate.run(square, tmp_path / "o2", cfg, ["tiles"], False, None, progress=False, n_overlays=1)
+    assert m["aspects_run"] == [1.778] and seen[-1] == (512, 910)
+    m = evaluate.run(four3, tmp_path / "o3", cfg, ["tiles"], False, None, aspect=evaluate.parse_aspect("16:9"),
+                     progress=False, n_overlays=1)
+    assert m["aspects_run"] == [1.778] and seen[-1] == (512, 910)
+    m = evaluate.run(four3, tmp_path / "o4", cfg, ["tiles"], False, None, aspect=evaluate.parse_aspect("none"),
+                     progress=False, n_overlays=1)
+    assert m["aspects_run"] == [None] and seen[-1] == (512, 512)
+
+
+def test_a_bad_aspect_is_one_line_and_exit_2(tmp_path, capsys):
+    for bad in ("16x9", "0:9", "nan:1", "a:b"):
+        try:
+            evaluate.main([str(tmp_path), "--aspect", bad, "--no-progress"])
+        except SystemExit as e:
+            assert e.code == 2
+        else:
+            raise AssertionError(f"--aspect {bad} was accepted")
+        err = capsys.readouterr().err.strip().splitlines()
+        assert "--aspect" in err[-1] and bad in err[-1] and "Traceback" not in "\n".join(err)
