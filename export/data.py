@@ -41,13 +41,14 @@ def list_pairs(split_dir: Path) -> list[tuple[Path, Path]]:
 
 
 def read_label(path: Path, size: tuple[int, int]) -> np.ndarray:
-    """Label JPEG -> (H, W) uint8 {0, 1} at ``size`` (w, h): resize (linear), threshold at 127."""
+    """Label image -> (H, W) uint8 {0, 1} at ``size`` (w, h): ``lab.labels.binary_label`` (resize
+    linear, threshold at 127; a 0/1 or dark label is stretched to white first)."""
+    from lab.labels import binary_label
+
     lab = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if lab is None:
         raise ValueError(f"{path}: unreadable label image")
-    if lab.shape[::-1] != tuple(size):
-        lab = cv2.resize(lab, size, interpolation=cv2.INTER_LINEAR)
-    return (lab > 127).astype(np.uint8)
+    return binary_label(lab, size)
 
 
 def load_split(split_dir: Path, size: int = 512, limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -42,6 +42,7 @@ from edge.source import Frame
 from export.data import list_labelled
 from lab import metrics
 from lab.baseline import exg_otsu_mask
+from lab.labels import binary_label
 from lab.plotting import pyplot_or_none
 
 log = logging.getLogger("edge.eval")
@@ -273,7 +274,7 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
         used.add(None if run_aspect is None else round(run_aspect, 3))
         bgr = cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA) if bgr.shape[:2] != (size, size) else bgr
         bgr = TRANSFORMS[transform](bgr)
-        gt = (cv2.resize(lab, (size, size), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8)
+        gt = binary_label(lab, (size, size))
         gt_rows = metrics.gt_rows_from_label(gt)
         preds = ev.predict(bgr, run_aspect)
         rec = {"image": img_path.name, "categories": (categories or {}).get(img_path.name, []), "metrics": {}}

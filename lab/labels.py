@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
 from edge.rows import MaskError, Row
@@ -28,7 +29,29 @@ MIN_ROWS_FRAC = 0.05    # centres a row needs, share of the image height
 CURVE_MIN_DEV_PX = 2.0  # a quadratic replaces the line where it departs from it by more, px
 STEP_PX = 4             # polyline sample spacing, image rows
 
-__all__ = ["label_rows", "MIN_ROWS_FRAC", "CURVE_MIN_DEV_PX", "STEP_PX"]
+__all__ = ["label_rows", "binary_label", "MIN_ROWS_FRAC", "CURVE_MIN_DEV_PX", "STEP_PX"]
+
+
+def binary_label(label: np.ndarray, size: tuple[int, int] | None = None) -> np.ndarray:
+    """A grey label image -> (h, w) uint8 {0, 1}, resized (linear) to ``size`` (w, h) when given.
+
+    Row lines are where the label is above half of white (> 127), CRDLD's white-on-black convention.
+    A label whose brightest pixel is at most 127 (lines stored as 0/1, or drawn dark, e.g. in red
+    read as grey) is first stretched so that its brightest pixel is white: such a file would
+    otherwise read as no rows at all.
+
+    >>> import numpy as np
+    >>> lab = np.zeros((4, 4), np.uint8); lab[:, 1] = 1          # a 0/1 label
+    >>> binary_label(lab)[:, 1].tolist(), int(binary_label(lab).sum())
+    ([1, 1, 1, 1], 4)
+    """
+    lab = np.asarray(label)
+    m = int(lab.max()) if lab.size else 0
+    if 0 < m <= 127:
+        lab = (lab.astype(np.float32) * (255.0 / m)).round().astype(np.uint8)
+    if size is not None and lab.shape[::-1] != tuple(size):
+        lab = cv2.resize(lab, tuple(size), interpolation=cv2.INTER_LINEAR)
+    return (lab > 127).astype(np.uint8)
 
 
 def _on(label: np.ndarray) -> np.ndarray:

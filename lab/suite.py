@@ -39,6 +39,7 @@ from edge.inference import ModelError
 from export.conditions import CONDITIONS, Condition, draw_label
 from lab import metrics
 from lab.evaluate import Evaluator, config_from_args, list_labelled
+from lab.labels import binary_label
 from lab.plotting import pyplot_or_none
 
 log = logging.getLogger("lab.suite")
@@ -58,7 +59,7 @@ def load_item(img_path: Path, lab_path: Path) -> tuple[np.ndarray, np.ndarray] |
         return None
     if bgr.shape[:2] != (SIZE, SIZE):
         bgr = cv2.resize(bgr, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
-    return bgr, (cv2.resize(lab, (SIZE, SIZE), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8)
+    return bgr, binary_label(lab, (SIZE, SIZE))
 
 
 def apply_condition(cond: Condition, bgr: np.ndarray, lab: np.ndarray, index: int) -> tuple[np.ndarray, np.ndarray]:

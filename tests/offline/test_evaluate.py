@@ -7,6 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 from edge.config import Config
 from lab import evaluate
@@ -117,3 +118,19 @@ def test_a_bad_aspect_is_one_line_and_exit_2(tmp_path, capsys):
             raise AssertionError(f"--aspect {bad} was accepted")
         err = capsys.readouterr().err.strip().splitlines()
         assert "--aspect" in err[-1] and bad in err[-1] and "Traceback" not in "\n".join(err)
+
+
+def test_a_label_stored_as_0_1_scores_as_its_0_255_twin(tmp_path, default_model):
+    """Many datasets store row masks as 0/1: read as CRDLD's 0/255 threshold they would be empty (no
+    rows at all) and every prediction would count as a false row."""
+    cfg = Config()
+    cfg.model.path = default_model
+    frame, lab = _fixture_frame_and_label(1280)
+    white = _folder(tmp_path / "white", frame, lab, ("a.png",))
+    ones = _folder(tmp_path / "ones", frame, (lab > 127).astype(np.uint8), ("a.png",))
+    a = evaluate.run(white, tmp_path / "o1", cfg, ["tiles"], False, None, progress=False, n_overlays=1)
+    b = evaluate.run(ones, tmp_path / "o2", cfg, ["tiles"], False, None, progress=False, n_overlays=1)
+    ta, tb = a["tables"]["all"]["unet-tiles"], b["tables"]["all"]["unet-tiles"]
+    assert ta["row_recall"] > 0.5 and ta["crda"] > 0.3
+    for k in ("crda", "row_precision", "row_recall", "centre_hit_rate"):
+        assert tb[k] == pytest.approx(ta[k], abs=0.02), k
