@@ -11,7 +11,12 @@ the prediction when it lies within ``agree_m + 5 %`` of it.
   with plants never gets that far, as its far side becomes visible first.
 * ``approaching_end``: the end is confirmed; ``distance_m`` is published (m from the point under
   the camera to the last plant, + = ahead). Sightings refine it (weight ``1/n``, at least 0.3);
-  without any it is carried by the commanded speed. When it is nearer than ``blind_max_m`` the
+  without any it is carried by the commanded speed. Sightings that disagree with it build a
+  challenger (the same agreement test among themselves); ``min_frames`` of them in a row replace
+  the estimate, and the state stays ``approaching_end``: a confirmed end is only dropped by the rows
+  seen running on past it, never by a disagreement about where it is (the end was demoted to
+  ``in_row`` before, and when the robot was by then too near for ``min_frames`` new sightings it
+  drove on into the headland: ``runs/sim/fan4-headland-r30-s1``). When it is nearer than ``blind_max_m`` the
   rows may leave the view: no rows then holds the course (yaw 0) instead of the no-rows stop.
 * ``end_of_row``: the robot is past the last plant (distance <= 0) or stops. The stop command is
   issued when the stop point (``stop_past_end_m`` past the last plant) is within one command lead
@@ -73,6 +78,8 @@ class EndOfRow:
         self._reentry: tuple[float, float, float] | None = None
         self._stopped = False
         self._new_row = 0
+        self._c_d: float | None = None      # approaching_end: a challenger estimate from disagreeing sightings, m
+        self._c_n = 0                       # its agreeing sightings in a row
 
     def commanded(self, speed_m_s: float, yaw_rate: float = 0.0) -> None:
         """The command that went out with this frame's estimate (drives the prediction)."""
@@ -96,6 +103,8 @@ class EndOfRow:
         moved = self._v * dt
         if self._d is not None:
             self._d -= moved
+        if self._c_d is not None:
+            self._c_d -= moved
         self._move_reentry(moved, self._w * dt)
         if seen is not None and seen.reentry is not None:
             self._reentry = seen.reentry
@@ -123,6 +132,10 @@ class EndOfRow:
                 self._d += g * (d_obs - self._d)
                 self._conf = 0.7 * self._conf + 0.3 * seen.confidence
                 self._src, self._against, fresh = seen.source, 0, True
+                self._c_d, self._c_n = None, 0
+            elif self.state == "approaching_end":
+                self._challenge(d_obs, seen)
+                fresh = self._c_d is None  # the challenger took over this frame
             else:
                 self._against += 1
                 if self._against >= cfg.min_frames or self.state == "in_row":
@@ -161,9 +174,23 @@ class EndOfRow:
         lead = self.cfg.stop_lead_s if self.cfg.stop_lead_s is not None else frame_dt
         return to_stop <= self._v * (lead + 0.5 * frame_dt) or to_stop <= 0
 
+    def _challenge(self, d_obs: float, seen: FieldEnd) -> None:
+        """approaching_end, a sighting that disagrees with the estimate: it builds (or restarts) the
+        challenger, which replaces the estimate after ``min_frames`` agreeing sightings in a row."""
+        if self._c_d is not None and abs(d_obs - self._c_d) <= self._tol(self._c_d):
+            self._c_n += 1
+            self._c_d += max(1.0 / self._c_n, 0.3) * (d_obs - self._c_d)
+        else:
+            self._c_d, self._c_n = d_obs, 1
+        if self._c_n >= self.cfg.min_frames:
+            self._d, self._n, self._against = self._c_d, self._c_n, 0
+            self._conf, self._src = seen.confidence, seen.source
+            self._c_d, self._c_n = None, 0
+
     def _forget(self) -> None:
         self._d, self._n, self._against = None, 0, 0
         self._conf, self._src = 0.0, "none"
+        self._c_d, self._c_n = None, 0
         self.state = "in_row"
 
     def _move_reentry(self, moved: float, turned: float) -> None:

@@ -197,6 +197,31 @@ def test_a_gap_whose_far_side_comes_into_view_does_not_trigger():
     assert all(s.state == "in_row" for s in st)
 
 
+def test_a_confirmed_end_seen_elsewhere_is_moved_not_dropped():
+    """The end is confirmed 1.7 m too near (the first sightings of a curved headland), then seen
+    where it is for min_frames frames, then no more (the robot is too near): it must still stop at
+    the true end. It was demoted to in_row and the robot drove on into the headland
+    (runs/sim/fan4-headland-r30-s1)."""
+    eor = EndOfRow(EndOfRowConfig(min_frames=5, stop_past_end_m=0.3, stop_lead_s=0.0))
+    true = [6.7 - 0.1 * i for i in range(110)]
+    script = ([(_seen(true[i] - 1.7), 5) for i in range(5)] + [(_seen(true[i]), 5) for i in range(5, 10)]
+              + [(NOTHING, 3)] * 100)  # rows still "seen" (drawn on into the headland), no end in view
+    st = _drive(eor, script)
+    assert st[4].state == "approaching_end"
+    assert all(s.state != "in_row" for s in st[4:])            # never demoted
+    assert st[9].distance_m == pytest.approx(true[9], abs=0.05)  # moved to where it is seen
+    stop_i = next(i for i, s in enumerate(st) if s.stop)
+    assert -0.3 - 0.06 <= true[stop_i] <= -0.3 + 0.06
+
+
+def test_a_confirmed_end_the_rows_run_past_is_dropped():
+    eor = EndOfRow(EndOfRowConfig(min_frames=5))
+    script = [(_seen(7.0 - 0.1 * i), 5) for i in range(6)] + [(RUNNING, 5)] * 60
+    st = _drive(eor, script)
+    assert st[5].state == "approaching_end"
+    assert st[-1].state == "in_row" and st[-1].distance_m is None and not any(s.stop for s in st)
+
+
 def test_disabled_never_leaves_in_row():
     eor = EndOfRow(EndOfRowConfig(enabled=False))
     st = _drive(eor, [(_seen(5.0 - 0.1 * i), 5) for i in range(60)])
