@@ -143,7 +143,7 @@ class RowsConfig(_Strict):
     vp_min_y_frac: float = Field(-3.0, lt=0, description="... and below this (further up, the rows are nearly parallel: the fan is not used)")
     fan_top_frac: float = Field(0.3, ge=0, lt=1, description="fan: lines are scored from this share of the height down to the bottom")
     fan_min_score: float = Field(0.3, gt=0, le=2, description="fan: a row's mean mask strength along the line, as a share of the threshold")
-    fan_step_px: float = Field(2.0, ge=1, le=8, description="fan: lines are sampled every this many working px of height (2 = every other image row; 4 measured the same accuracy and 0.5 ms cheaper, docs/speed.md, but moves single fan peaks: off until the closed-loop grid is rerun with it)")
+    fan_step_px: float = Field(2.0, ge=1, le=8, description="fan: lines are sampled every this many working px of height (2 = every other image row; 4 measured the same accuracy and 0.5 ms cheaper but moves single fan peaks, and in the closed loop it exposed an end-of-row defect since fixed: docs/speed.md)")
     fan_min_sep_frac: float = Field(0.05, gt=0, lt=1, description="fan: rows at least this share of the width apart at three quarters of the height")
     row_prior: bool = Field(True, description="straight rows: apply the regular-spacing prior (edge.rows.prior): drop a weak row halfway between two rows one spacing apart, fill a missed row where the mask shows one at a regular position, centre rows on wide mask bands")
     prior_mid_tol: float = Field(0.2, gt=0, lt=0.5, description="prior: a row within this share of its neighbours' gap of their midpoint lies halfway between them")
