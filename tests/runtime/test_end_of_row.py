@@ -214,6 +214,18 @@ def test_a_confirmed_end_seen_elsewhere_is_moved_not_dropped():
     assert -0.3 - 0.06 <= true[stop_i] <= -0.3 + 0.06
 
 
+def test_scattered_disagreeing_sightings_do_not_move_a_confirmed_end():
+    """Sightings that disagree with the estimate but not with each other in min_frames frames in a
+    row (clutter) leave it where dead reckoning carries it."""
+    eor = EndOfRow(EndOfRowConfig(min_frames=5, stop_lead_s=0.0))
+    true = [6.0 - 0.1 * i for i in range(30)]
+    script = [(_seen(true[i]), 5) for i in range(5)]
+    script += [(_seen(true[i] + (1.5 if i % 2 else -1.5)), 5) for i in range(5, 20)]
+    st = _drive(eor, script)
+    assert all(s.state == "approaching_end" for s in st[4:])
+    assert all(s.distance_m == pytest.approx(true[i], abs=0.05) for i, s in enumerate(st) if i >= 4)
+
+
 def test_a_confirmed_end_the_rows_run_past_is_dropped():
     eor = EndOfRow(EndOfRowConfig(min_frames=5))
     script = [(_seen(7.0 - 0.1 * i), 5) for i in range(6)] + [(RUNNING, 5)] * 60
