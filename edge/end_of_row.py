@@ -36,6 +36,11 @@ from edge.row_ends import FieldEnd
 STATES = ("in_row", "approaching_end", "end_of_row")
 
 
+def _refined(d: float, d_obs: float, n: int) -> float:
+    """An estimate moved toward its n-th agreeing sighting (weight 1/n, at least 0.3), m."""
+    return d + max(1.0 / n, 0.3) * (d_obs - d)
+
+
 @dataclass(frozen=True)
 class EndOfRowStatus:
     """The end-of-row part of one steering estimate.
@@ -128,8 +133,7 @@ class EndOfRow:
                 self._conf, self._src, fresh = seen.confidence, seen.source, True
             elif abs(d_obs - self._d) <= self._tol(self._d):
                 self._n += 1
-                g = max(1.0 / self._n, 0.3)
-                self._d += g * (d_obs - self._d)
+                self._d = _refined(self._d, d_obs, self._n)
                 self._conf = 0.7 * self._conf + 0.3 * seen.confidence
                 self._src, self._against, fresh = seen.source, 0, True
                 self._c_d, self._c_n = None, 0
@@ -179,7 +183,7 @@ class EndOfRow:
         challenger, which replaces the estimate after ``min_frames`` agreeing sightings in a row."""
         if self._c_d is not None and abs(d_obs - self._c_d) <= self._tol(self._c_d):
             self._c_n += 1
-            self._c_d += max(1.0 / self._c_n, 0.3) * (d_obs - self._c_d)
+            self._c_d = _refined(self._c_d, d_obs, self._c_n)
         else:
             self._c_d, self._c_n = d_obs, 1
         if self._c_n >= self.cfg.min_frames:

@@ -89,6 +89,7 @@ def fixture_items(data_dir: Path) -> tuple[list[tuple[Path, np.ndarray | None]],
 #: ``--aspect auto``: a square image is a 16:9 frame squashed the CRDLD way; any other runs at its own aspect
 AUTO = "auto"
 CRDLD_ASPECT = 16 / 9
+_OWN = object()  # Evaluator.predict: the evaluator's own aspect
 
 
 def parse_aspect(text: str) -> float | str | None:
@@ -158,7 +159,7 @@ class Evaluator:
     def methods(self) -> list[str]:
         return [f"unet-{m}" for m in self.pipelines] + (["exg-otsu-hough"] if self.baseline else [])
 
-    def predict(self, bgr: np.ndarray, aspect: float | None | str = AUTO
+    def predict(self, bgr: np.ndarray, aspect: float | None | object = _OWN
                 ) -> dict[str, tuple[np.ndarray, list[Row], float]]:
         """image (size x size BGR) -> {method: (prob mask at size x size, rows in its px, threshold)}.
         ``aspect``: w / h the image is restored to before the pipeline (None: run it square); the
@@ -166,7 +167,7 @@ class Evaluator:
         s = self.size
         out = {}
         frame_img = bgr
-        aspect = self.aspect if aspect == AUTO else aspect
+        aspect = self.aspect if aspect is _OWN else aspect
         if aspect is not None:
             frame_img = cv2.resize(bgr, (round(s * aspect), s), interpolation=cv2.INTER_LINEAR)
         fh, fw = frame_img.shape[:2]
@@ -299,9 +300,10 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
             idx = [i for i, r in enumerate(per_image) if c in r["categories"]]
             tables[c] = {m: metrics.aggregate([results[m][i] for i in idx]) for m in methods}
     out_dir.mkdir(parents=True, exist_ok=True)
+    aspects_run = sorted(used, key=lambda v: -1.0 if v is None else v)
     summary = {
         "data": str(data_dir), "images": len(per_image), "failed": failed, "size": size,
-        "aspect": aspect, "aspects_run": sorted(used, key=lambda v: -1.0 if v is None else v), "transform": transform, "model": {"name": ev.model_info.name, "path": str(ev.model_info.path), "sha256": ev.model_info.sha256,
+        "aspect": aspect, "aspects_run": aspects_run, "transform": transform, "model": {"name": ev.model_info.name, "path": str(ev.model_info.path), "sha256": ev.model_info.sha256,
                                     "threshold": ev.threshold}, "rows": ev.rows_cfg.model_dump(), "tables": tables,
         "notes": "angle error: the paper's text definition in true degrees (not /10); IoU and accuracy: hard masks at "
                  "the model threshold (not soft IoU); angle cov (angle_defined_share): share of images where it is defined.",
@@ -319,7 +321,7 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
     md = [f"# edge-eval: {data_dir}", "",
           f"Model `{ev.model_info.name}` (`{ev.model_info.path.name}`, sha256 {ev.model_info.sha256}), threshold {ev.threshold:.2f}; "
           f"{len(per_image)} images ({len(failed)} skipped); metrics at {size}x{size}; aspect restored before the pipeline: "
-          f"{_aspect_text(aspect, used)}; appearance transform: {transform}.", "", summary["notes"], ""]
+          f"{_aspect_text(aspect, aspects_run)}; appearance transform: {transform}.", "", summary["notes"], ""]
     for title, table in tables.items():
         md.append(_format_table(title, table))
     md += ["Overlays: prediction red, predicted rows yellow, ground-truth rows green.", "",
@@ -332,9 +334,9 @@ def run(data_dir: Path, out_dir: Path, cfg: Config, modes: list[str], baseline: 
     return summary
 
 
-def _aspect_text(aspect: float | str | None, used: set[float | None]) -> str:
-    """The report's words for the aspect the images were run at."""
-    shown = ", ".join("none" if v is None else f"{v:.3f}" for v in sorted(used, key=lambda v: -1.0 if v is None else v))
+def _aspect_text(aspect: float | str | None, aspects_run: list[float | None]) -> str:
+    """The report's words for the aspect the images were run at (``aspects_run``: sorted, None first)."""
+    shown = ", ".join("none" if v is None else f"{v:.3f}" for v in aspects_run)
     if aspect == AUTO:
         return f"auto (16:9 for square images, else the image's own: {shown or 'no image'})"
     return "none" if aspect is None else f"{aspect:.3f}"

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from edge.config import Config
-from edge.inference import _read_card
+from edge.pipeline import Pipeline
 from edge.rows import extract_rows
 
 
@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     a = ap.parse_args()
     base = Config()
-    thr = _read_card(base.model.path)["threshold"] * base.rows.threshold_share  # as the pipeline: the card's x share
+    thr = Pipeline(base).rows_threshold  # the model card's threshold x rows.threshold_share, as the pipeline
     cfgs = {s: base.rows.model_copy(update={"fan_step_px": float(s)}) for s in (2, 4)}
     for cache in a.caches:
         masks = [m.astype(np.float32) for m in np.load(cache, allow_pickle=True)["masks"]]

@@ -32,17 +32,7 @@ def test_eval_on_fixtures_gives_method_and_segment_tables(tmp_path, default_mode
 
 
 def test_eval_labelled_folder_with_categories_and_a_bad_file(tmp_path, default_model, capsys):
-    data = tmp_path / "data"
-    (data / "image").mkdir(parents=True)
-    (data / "label").mkdir()
-    frame = cv2.imread(str(FIXTURES / "frames" / "000000.jpg"))
-    gt = json.loads((FIXTURES / "ground_truth.json").read_text())["frames"][0]
-    lab = np.zeros(frame.shape[:2], np.uint8)
-    for r in gt["rows"]:
-        cv2.polylines(lab, [np.round(np.asarray(r["points"])).astype(np.int32)], False, 255, 10)
-    for name in ("a.png", "b.png"):
-        cv2.imwrite(str(data / "image" / name), frame)
-        cv2.imwrite(str(data / "label" / name), lab)
+    data = _folder(tmp_path / "data", *_fixture_frame_and_label(1280), ("a.png", "b.png"))
     (data / "image" / "c.png").write_bytes(b"not an image")
     (data / "label" / "c.png").write_bytes(b"")
     cats = tmp_path / "cats.json"
