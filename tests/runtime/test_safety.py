@@ -254,6 +254,42 @@ def test_a_replay_loop_of_only_bad_files_exits_66(tmp_path: Path, assets: dict[s
     assert p.stderr.count("bad frame") <= 12 and time.monotonic() - t0 < 30
 
 
+# a daemon thread still inside OpenCV when the process ends (the capture decoding the next replay
+# frame): the interpreter's finalisation would abort the process (SIGABRT) instead of exiting
+_DECODING_AT_EXIT = """
+import logging, sys, threading, time
+import cv2, numpy as np
+from edge import daemon
+buf = cv2.imencode(".png", np.random.default_rng(0).integers(0, 255, (2000, 2000, 3), dtype=np.uint8))[1]
+started = threading.Event()
+def decode():
+    while True:
+        started.set()
+        cv2.imdecode(buf, cv2.IMREAD_COLOR)
+threading.Thread(target=decode, daemon=True).start()
+started.wait()
+time.sleep(0.2)
+logging.getLogger("edge.daemon").warning("last line before the exit")
+daemon._leave(66)
+"""
+
+
+def test_the_exit_status_survives_a_thread_still_inside_opencv():
+    for _ in range(3):  # without _leave's immediate exit this aborts (rc -6) nearly every time
+        p = subprocess.run([sys.executable, "-c", _DECODING_AT_EXIT], cwd=REPO, env=clean_env(),
+                           capture_output=True, text=True, timeout=60)
+        assert p.returncode == EXIT_NOINPUT, p.stderr
+        assert "last line before the exit" in p.stderr and "terminate called" not in p.stderr
+
+
+def test_the_daemon_command_leaves_through_cli():
+    from importlib.metadata import entry_points
+
+    (ep,) = entry_points(group="console_scripts", name="edge-daemon")
+    assert ep.value == "edge.daemon:cli"
+    assert (REPO / "edge" / "daemon.py").read_text().rstrip().endswith('if __name__ == "__main__":\n    cli()')
+
+
 # -- stale frames never steer ------------------------------------------------------------------------
 
 def test_after_a_freeze_no_old_frame_steers(tmp_path: Path, assets: dict[str, Path]):
