@@ -55,10 +55,11 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
+from edge.process import run_command
 from edge.stats import quantiles, rss_mb
 
 STAGES = ("decode", "quality", "tile", "infer", "stitch", "rows", "row_ends", "steering", "publish")
@@ -638,5 +639,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+
+def cli() -> NoReturn:
+    """``edge-bench``: :func:`main`, leaving through :func:`edge.process.run_command` (a thread still
+    inside OpenCV at exit cannot abort the process; Ctrl-C is one line and status 130)."""
+    run_command(main, "edge-bench")
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

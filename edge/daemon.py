@@ -48,7 +48,6 @@ Test hooks (environment; for fault tests only, never set in production):
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
 import os
 import signal
@@ -75,6 +74,7 @@ from edge.messages import (
     twist_stamped_cdr,
 )
 from edge.notify import Notifier
+from edge.process import leave, run_command
 from edge.protocols import FrameSource, RowPipeline
 from edge.stats import quantiles, rss_mb
 
@@ -723,30 +723,16 @@ def main(argv: list[str] | None = None) -> int:
     closed = daemon.shutdown("replay ended" if not daemon.stop_event.is_set() else "daemon stopping")
     log.info("stopped (%d frames processed, %d dropped)", daemon.processed, daemon.slot.dropped)
     if not closed:  # a Zenoh close still in progress would hold the interpreter's exit
-        _leave(rc)
+        leave(rc)
     return rc
 
 
-def _leave(rc: int) -> NoReturn:
-    """Flush the logs and standard streams, then end the process with status ``rc`` at once."""
-    logging.shutdown()
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
-    os._exit(rc)
-
-
 def cli() -> NoReturn:
-    """``edge-daemon``: :func:`main`, then leave without the interpreter's finalisation.
-
-    When :func:`main` returns, daemon threads (capture, overlay, recorder, Zenoh close) may still be
-    inside a native call, typically an OpenCV decode of the next replay frame. Finalisation ends such
-    a thread with a forced unwind that OpenCV's C++ bindings do not survive ("terminate called
-    without an active exception", SIGABRT), and the documented exit status would be lost: seen as
-    rc -6 instead of 66 in one test run of four under load. Everything that must reach the robot
-    (the last stop, STOPPING=1) was sent by :meth:`Daemon.shutdown` before :func:`main` returned.
-    """
-    _leave(main())
+    """``edge-daemon``: :func:`main`, then :func:`edge.process.leave` (no interpreter finalisation:
+    a capture thread still inside an OpenCV decode would abort the process and lose the exit status,
+    seen as rc -6 instead of 66 under load). Everything that must reach the robot (the last stop,
+    STOPPING=1) was sent by :meth:`Daemon.shutdown` before :func:`main` returned."""
+    run_command(main, "edge-daemon")
 
 
 if __name__ == "__main__":

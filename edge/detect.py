@@ -35,10 +35,12 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import cv2
 import numpy as np
+
+from edge.process import run_command
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -203,5 +205,12 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_FAILED if failed else 0
 
 
+
+def cli() -> NoReturn:
+    """``edge-detect``: :func:`main`, leaving through :func:`edge.process.run_command` (a thread still
+    inside OpenCV at exit cannot abort the process; Ctrl-C is one line and status 130)."""
+    run_command(main, "edge-detect")
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

@@ -29,6 +29,7 @@ import json
 import logging
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 import cv2
 import numpy as np
@@ -37,6 +38,7 @@ from tqdm import tqdm
 from edge.config import Config, ConfigError, load_config
 from edge.inference import ModelError, RowModel
 from edge.pipeline import Pipeline
+from edge.process import run_command
 from edge.rows import Row, extract_rows
 from edge.source import Frame
 from export.data import list_labelled
@@ -410,5 +412,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+
+def cli() -> NoReturn:
+    """``edge-eval``: :func:`main`, leaving through :func:`edge.process.run_command` (a thread still
+    inside OpenCV at exit cannot abort the process; Ctrl-C is one line and status 130)."""
+    run_command(main, "edge-eval")
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    cli()

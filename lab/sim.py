@@ -35,6 +35,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 
 import cv2
 import numpy as np
@@ -42,6 +43,7 @@ import numpy as np
 from edge.camera import d435i_intrinsics
 from edge.config import CameraMount, Config, ConfigError, load_config
 from edge.inference import ModelError
+from edge.process import run_command
 from edge.row_ends import find_row_ends
 from edge.rows import extract_rows
 from edge.source import Frame
@@ -487,6 +489,13 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+
+def cli() -> NoReturn:
+    """``edge-sim``: :func:`main`, leaving through :func:`edge.process.run_command` (a thread still
+    inside OpenCV at exit cannot abort the process; Ctrl-C is one line and status 130)."""
+    run_command(main, "edge-sim")
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()
 

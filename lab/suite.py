@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import NoReturn
 
 import cv2
 import numpy as np
@@ -36,6 +37,7 @@ from tqdm import tqdm
 
 from edge.config import ConfigError
 from edge.inference import ModelError
+from edge.process import run_command
 from export.conditions import CONDITIONS, Condition, draw_label
 from lab import metrics
 from lab.evaluate import Evaluator, config_from_args, list_labelled
@@ -262,5 +264,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+
+def cli() -> NoReturn:
+    """``edge-suite``: :func:`main`, leaving through :func:`edge.process.run_command` (a thread still
+    inside OpenCV at exit cannot abort the process; Ctrl-C is one line and status 130)."""
+    run_command(main, "edge-suite")
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    cli()

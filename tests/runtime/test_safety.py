@@ -259,7 +259,7 @@ def test_a_replay_loop_of_only_bad_files_exits_66(tmp_path: Path, assets: dict[s
 _DECODING_AT_EXIT = """
 import logging, sys, threading, time
 import cv2, numpy as np
-from edge import daemon
+from edge.process import leave
 buf = cv2.imencode(".png", np.random.default_rng(0).integers(0, 255, (2000, 2000, 3), dtype=np.uint8))[1]
 started = threading.Event()
 def decode():
@@ -270,25 +270,42 @@ threading.Thread(target=decode, daemon=True).start()
 started.wait()
 time.sleep(0.2)
 logging.getLogger("edge.daemon").warning("last line before the exit")
-daemon._leave(66)
+leave(66)
 """
 
 
 def test_the_exit_status_survives_a_thread_still_inside_opencv():
-    for _ in range(3):  # without _leave's immediate exit this aborts (rc -6) nearly every time
+    for _ in range(3):  # without leave's immediate exit this aborts (rc -6) nearly every time
         p = subprocess.run([sys.executable, "-c", _DECODING_AT_EXIT], cwd=REPO, env=clean_env(),
                            capture_output=True, text=True, timeout=60)
         assert p.returncode == EXIT_NOINPUT, p.stderr
         assert "last line before the exit" in p.stderr and "terminate called" not in p.stderr
 
 
-def test_the_daemon_command_leaves_through_cli():
+def test_every_runtime_command_leaves_through_run_command():
     from importlib.metadata import entry_points
 
-    (ep,) = entry_points(group="console_scripts", name="edge-daemon")
-    assert ep.value == "edge.daemon:cli"
-    assert (REPO / "edge" / "daemon.py").read_text().rstrip().endswith('if __name__ == "__main__":\n    cli()')
+    for name, module in [("edge-daemon", "edge/daemon.py"), ("edge-bench", "edge/bench.py"),
+                         ("edge-detect", "edge/detect.py"), ("edge-eval", "lab/evaluate.py"),
+                         ("edge-suite", "lab/suite.py"), ("edge-sim", "lab/sim.py")]:
+        (ep,) = entry_points(group="console_scripts", name=name)
+        assert ep.value.endswith(":cli"), name
+        text = (REPO / module).read_text()
+        assert f'run_command(main, "{name}")' in text and text.rstrip().endswith('if __name__ == "__main__":\n    cli()')
 
+
+def test_a_bench_of_only_bad_files_is_one_line_and_exit_2(tmp_path: Path):
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for i in range(3):
+        (bad / f"{i}.jpg").write_bytes(b"\xff\xd8 not really a jpeg \xff\xd9")
+    for _ in range(2):  # seen once as SIGABRT (rc 134, 'FATAL: exception not rethrown') before run_command
+        p = subprocess.run([sys.executable, "-m", "edge.bench", "--replay", str(bad),
+                            "--frames", "5", "--no-progress"], cwd=REPO, env=clean_env(), capture_output=True,
+                           text=True, timeout=120)
+        assert p.returncode == 2, p.stderr
+        assert p.stderr.strip().splitlines()[-1] == f"edge-bench: {bad}: none of the 3 image file(s) is a usable frame"
+        assert "Traceback" not in p.stderr
 
 # -- stale frames never steer ------------------------------------------------------------------------
 
