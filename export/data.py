@@ -98,6 +98,27 @@ def label_rows(labs: np.ndarray) -> list[list[np.ndarray]]:
     return [[r.points for r in gt_rows_from_label(lab)] for lab in labs]
 
 
+def _warp_shrunk(img: np.ndarray, mm: np.ndarray, s: int, kx: float, ky: float) -> np.ndarray:
+    """``img`` through the affine map ``mm`` (2 x 3, source px -> output px) into an s x s view, area
+    averaged where the view shrinks the source (kx, ky: output px per source px along x, y).
+
+    ``cv2.warpAffine`` has no area averaging (it takes ``INTER_AREA`` as bilinear), so a view shrunk by
+    more than 4/3 would be aliased, unlike the frames the model gets at run time
+    (``edge.tiling.scale_interpolation``: area averaging below 0.75 of the size). The source is first
+    resized with ``INTER_AREA`` by the shrink factors (pixel centres kept: x' = (x + 0.5) k - 0.5),
+    then warped bilinearly at about one to one.
+    """
+    h, w = img.shape[:2]
+    if min(kx, ky) >= 0.75:
+        return cv2.warpAffine(img, mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+    rw, rh = max(1, round(w * min(1.0, kx))), max(1, round(h * min(1.0, ky)))
+    fx, fy = rw / w, rh / h
+    small = cv2.resize(img, (rw, rh), interpolation=cv2.INTER_AREA)
+    to_small = np.array([[fx, 0, 0.5 * fx - 0.5], [0, fy, 0.5 * fy - 0.5], [0, 0, 1]], np.float64)
+    m_small = np.vstack([mm, [0.0, 0.0, 1.0]]) @ np.linalg.inv(to_small)
+    return cv2.warpAffine(small, m_small[:2], (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+
+
 def _random_crop(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.Generator):
     h, w = lab.shape
     for _ in range(10):
@@ -119,8 +140,7 @@ def _random_crop(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.ra
     scale = np.array([[s / cw, 0, 0], [0, s / ch, 0]], np.float64)
     shift = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], np.float64)
     mm = scale @ shift @ np.vstack([m, [0, 0, 1]])
-    img_o = cv2.warpAffine(img, mm, (s, s), flags=cv2.INTER_AREA if cw > s else cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_REFLECT_101)
+    img_o = _warp_shrunk(img, mm, s, s / cw, s / ch)
     lab_o = cv2.warpAffine(lab.astype(np.float32), mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     # keep thin lines alive when shrinking: a pixel counts as row when >= 1/4 covered
     return img_o, (lab_o >= 0.25).astype(np.uint8)
