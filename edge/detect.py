@@ -205,7 +205,6 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_FAILED if failed else 0
 
 
-
 def cli() -> NoReturn:
     """``edge-detect``: :func:`main`, leaving through :func:`edge.process.run_command` (a thread still
     inside OpenCV at exit cannot abort the process; Ctrl-C is one line and status 130)."""

@@ -489,7 +489,6 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-
 def cli() -> NoReturn:
     """``edge-sim``: :func:`main`, leaving through :func:`edge.process.run_command` (a thread still
     inside OpenCV at exit cannot abort the process; Ctrl-C is one line and status 130)."""
