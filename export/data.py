@@ -88,6 +88,7 @@ class AugmentSpec:
     mount: float = 0.0                                # p of a random other mount (homography, needs rows)
     hard_sun: float = 0.0                             # p of sharp cast shadows / over-exposure / glare
     camera: float = 0.0                               # p of dusk, white balance, NIR-like, motion blur, low res, ...
+    area_views: bool = False                          # area-average views that shrink their source (as run time); off: bilinear (the shipped lineage)
 
 
 def label_rows(labs: np.ndarray) -> list[list[np.ndarray]]:
@@ -106,7 +107,9 @@ def _warp_shrunk(img: np.ndarray, mm: np.ndarray, s: int, kx: float, ky: float) 
     more than 4/3 would be aliased, unlike the frames the model gets at run time
     (``edge.tiling.scale_interpolation``: area averaging below 0.75 of the size). The source is first
     resized with ``INTER_AREA`` by the shrink factors (pixel centres kept: x' = (x + 0.5) k - 0.5),
-    then warped bilinearly at about one to one.
+    then warped bilinearly at about one to one. Used with ``AugmentSpec.area_views`` (``edge-train
+    --area-views``); off by default, the views every shipped model was trained on (measured: no gain in
+    a 4-epoch fine-tune, docs/experiments.md).
     """
     h, w = img.shape[:2]
     if min(kx, ky) >= 0.75:
@@ -140,7 +143,10 @@ def _random_crop(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.ra
     scale = np.array([[s / cw, 0, 0], [0, s / ch, 0]], np.float64)
     shift = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], np.float64)
     mm = scale @ shift @ np.vstack([m, [0, 0, 1]])
-    img_o = _warp_shrunk(img, mm, s, s / cw, s / ch)
+    if spec.area_views:
+        img_o = _warp_shrunk(img, mm, s, s / cw, s / ch)
+    else:  # bilinear, aliased where it shrinks by more than 4/3 (warpAffine takes INTER_AREA as bilinear)
+        img_o = cv2.warpAffine(img, mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     lab_o = cv2.warpAffine(lab.astype(np.float32), mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     # keep thin lines alive when shrinking: a pixel counts as row when >= 1/4 covered
     return img_o, (lab_o >= 0.25).astype(np.uint8)

@@ -137,6 +137,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="probability of hard sun (sharp cast shadows, over-exposure, glare)")
     ap.add_argument("--camera", type=float, default=AugmentSpec.camera,
                     help="probability of dusk, white balance, NIR-like, blur, motion blur, noise or a 320x240 frame")
+    ap.add_argument("--area-views", action="store_true",
+                    help="area-average training views that shrink their source, as the runtime scales frames "
+                         "(default: bilinear, as every shipped model was trained)")
     ap.add_argument("--note", default=None, help="free text stored in args.json (what this run is for)")
     ap.add_argument("--out", type=Path, required=True, help="run folder (checkpoints, logs)")
     ap.add_argument("--spec", choices=sorted(SPECS), default="edge", help="U-Net configuration")
@@ -247,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
                                                         "extra_per_epoch": per_epoch_extra,
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
-    aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera)
+    aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera,
+                      area_views=args.area_views)
     for epoch in range(start_epoch, args.epochs):
         rng = np.random.default_rng([args.seed, epoch])
         torch.manual_seed(args.seed * 1000 + epoch)

@@ -74,3 +74,9 @@ done
 python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{wd2-50,wd2-30,dist2b}/suite/suite.json \
   runs/candidates/dist2/suite/suite.json > runs/candidates/compare-dist2b.txt
 # none shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
+# Round 6 (2026-12-20 UTC, the same AMD EPYC machine): dist2aa (runs/dist2aa/COMMAND.txt: dist2b's recipe and seed with
+# area-averaged training views, --area-views).
+bash runs/candidates/score.sh dist2aa runs/dist2aa/last.pt
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist2b,dist2aa}/suite/suite.json \
+  > runs/candidates/compare-dist2aa.txt
+# not shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
