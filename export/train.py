@@ -138,8 +138,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--camera", type=float, default=AugmentSpec.camera,
                     help="probability of dusk, white balance, NIR-like, blur, motion blur, noise or a 320x240 frame")
     ap.add_argument("--area-views", action="store_true",
-                    help="area-average training views that shrink their source, as the runtime scales frames "
-                         "(default: bilinear, as every shipped model was trained)")
+                    help="area-average the crop of a training view where it shrinks its source, as the runtime "
+                         "scales frames (default: bilinear, as every shipped model was trained; the --mount "
+                         "homography stays bilinear either way)")
     ap.add_argument("--note", default=None, help="free text stored in args.json (what this run is for)")
     ap.add_argument("--out", type=Path, required=True, help="run folder (checkpoints, logs)")
     ap.add_argument("--spec", choices=sorted(SPECS), default="edge", help="U-Net configuration")
