@@ -581,6 +581,8 @@ class RealSenseSource(Source):
             raise
         self._pipe, self._device, self._playback = pipe, device, playback
         self._color_format = fmt
+        if self.file is None:
+            self._set_exposure(device, int(i.width), int(i.height))
         self.intrinsics = Intrinsics(int(i.width), int(i.height), float(i.fx), float(i.fy), float(i.ppx), float(i.ppy))
         if fps:
             self._period_ns = round(1e9 / fps)
@@ -589,6 +591,38 @@ class RealSenseSource(Source):
         self._align = rs.align(rs.stream.color) if self.cfg.enable_depth else None
         self._stalls = 0
         self._held = None
+
+    def _set_exposure(self, device: Any, width: int, height: int) -> None:
+        """Live camera, after each start: auto-exposure priority and metering region of the colour
+        sensor (``SourceConfig.auto_exposure_priority``, ``exposure_roi``; the region in colour px).
+        A camera or firmware that refuses one is logged (the setting named) and streams on with its
+        own: exposure never stops the robot's perception."""
+        rs, cfg = self.rs, self.cfg
+        try:
+            sensor = device.first_color_sensor()
+        except RuntimeError as e:
+            log.warning("%s: no colour sensor to set exposure on: %s", self.name, _rs_message(e))
+            return
+        opt = rs.option.auto_exposure_priority
+        try:
+            if sensor.supports(opt):
+                sensor.set_option(opt, 1.0 if cfg.auto_exposure_priority else 0.0)
+            else:
+                log.warning("%s: the colour sensor has no auto_exposure_priority: left as it is", self.name)
+        except RuntimeError as e:
+            log.warning("%s: source.auto_exposure_priority not set: %s", self.name, _rs_message(e))
+        if cfg.exposure_roi is None:
+            return
+        x0, y0, x1, y1 = cfg.exposure_roi
+        try:
+            roi_sensor = sensor.as_roi_sensor()
+            roi = roi_sensor.get_region_of_interest()
+            roi.min_x, roi.max_x = round(x0 * (width - 1)), round(x1 * (width - 1))
+            roi.min_y, roi.max_y = round(y0 * (height - 1)), round(y1 * (height - 1))
+            roi_sensor.set_region_of_interest(roi)
+        except RuntimeError as e:
+            log.warning("%s: source.exposure_roi not set (auto exposure meters the whole frame): %s",
+                        self.name, _rs_message(e))
 
     def _connected_serials(self) -> list[str]:
         rs = self.rs

@@ -13,6 +13,7 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 import pytest
+from pydantic import ValidationError
 from support.realsense import needs_rs, rs
 
 from edge.config import SourceConfig
@@ -193,6 +194,7 @@ class FakeCamera:
         self.starts = 0
         self.active = 0
         self.attempts: list[float] = []  # clock at each connect attempt (device listing)
+        self.colour = FakeColourSensor()
 
     def now(self) -> float:
         return self.clock() if self.clock else time.monotonic()
@@ -209,6 +211,34 @@ class FakeCamera:
 
     def factory(self) -> FakePipeline:
         return FakePipeline(self)
+
+
+class FakeColourSensor:
+    """The colour sensor's option and auto-exposure ROI calls, recorded; ``refuse`` makes them raise."""
+
+    def __init__(self) -> None:
+        self.options: list[tuple[object, float]] = []
+        self.rois: list[tuple[int, int, int, int]] = []
+        self.refuse = False
+
+    def supports(self, opt) -> bool:
+        return True
+
+    def set_option(self, opt, value: float) -> None:
+        if self.refuse:
+            raise RuntimeError("set_xu(ctrl=1) failed! Last Error: Input/output error")
+        self.options.append((opt, value))
+
+    def as_roi_sensor(self) -> FakeColourSensor:
+        return self
+
+    def get_region_of_interest(self):
+        return rs.region_of_interest()
+
+    def set_region_of_interest(self, roi) -> None:
+        if self.refuse:
+            raise RuntimeError("failed to set auto-exposure ROI")
+        self.rois.append((roi.min_x, roi.min_y, roi.max_x, roi.max_y))
 
 
 class _Frame:
@@ -262,7 +292,7 @@ class FakePipeline:
         stream = SimpleNamespace(format=lambda: rs.format.bgr8, get_intrinsics=lambda: intr, fps=lambda: 30)
         stream.as_video_stream_profile = lambda: stream
         device = SimpleNamespace(is_connected=lambda: cam.present, supports=lambda info: True,
-                                 get_info=lambda info: "8765")
+                                 get_info=lambda info: "8765", first_color_sensor=lambda: cam.colour)
         return SimpleNamespace(get_device=lambda: device, get_stream=lambda kind: stream)
 
     def try_wait_for_frames(self, timeout_ms: int):
@@ -500,3 +530,56 @@ def test_close_leaves_no_threads_behind(tmp_path):
         counts.append(last)
     assert set(threading.enumerate()) == py_threads  # no Python thread started by the source
     assert counts[1] <= counts[0] and counts[2] <= counts[0], counts  # native threads do not pile up
+
+
+# --------------------------------------------------------------------------- exposure in the field
+
+@needs_rs
+def test_the_live_camera_keeps_its_rate_and_meters_the_ground_after_every_start():
+    clock = FakeClock()
+    cam = FakeCamera(clock)
+    src = _fake_source(cam, clock, reconnect_backoff_s=(0.2, 1.0))
+    assert src.read().seq == 0
+    # 128 x 96 colour frames: the default region is the lower 60 % (y from 0.4 of the height)
+    assert cam.colour.options == [(rs.option.auto_exposure_priority, 0.0)]
+    assert cam.colour.rois == [(0, 38, 127, 95)]
+    cam.present = False  # unplugged, then back: the settings are made again on the new start
+    with pytest.raises(SourceLost):
+        src.read()
+    cam.present = True
+    for _ in range(50):
+        try:
+            src.read()
+            break
+        except SourceLost:
+            pass
+    assert cam.starts == 2 and len(cam.colour.options) == 2 and cam.colour.rois == [(0, 38, 127, 95)] * 2
+    src.close()
+
+
+@needs_rs
+def test_exposure_settings_follow_the_config():
+    cam = FakeCamera()
+    src = _fake_source(cam, auto_exposure_priority=True, exposure_roi=None)
+    src.read()
+    assert cam.colour.options == [(rs.option.auto_exposure_priority, 1.0)] and cam.colour.rois == []
+    src.close()
+
+
+@needs_rs
+def test_a_camera_that_refuses_the_exposure_settings_streams_on(caplog):
+    cam = FakeCamera()
+    cam.colour.refuse = True
+    with caplog.at_level(logging.WARNING, logger="edge.source"):
+        src = _fake_source(cam)
+        assert [src.read().seq for _ in range(3)] == [0, 1, 2]
+    text = caplog.text
+    assert "source.auto_exposure_priority not set" in text and "source.exposure_roi not set" in text
+    src.close()
+
+
+@pytest.mark.parametrize("roi", [(0.0, 0.5, 1.0, 0.5), (-0.1, 0.0, 1.0, 1.0), (0.0, 0.0, 1.2, 1.0), (0.6, 0.0, 0.4, 1.0)])
+def test_an_exposure_region_outside_the_frame_is_refused_naming_the_field(roi):
+    with pytest.raises(ValidationError) as e:
+        SourceConfig(kind="realsense", exposure_roi=roi)
+    assert "exposure_roi" in str(e.value)
