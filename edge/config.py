@@ -63,7 +63,7 @@ class SourceConfig(_Strict):
     realtime: bool = Field(True, description="replay video/.db3 at the recorded rate when rate_hz is None; false = as fast as read")
     stall_restart_after: int = Field(3, ge=1, description="realsense: timeouts in a row before the pipeline is restarted")
     auto_exposure_priority: bool = Field(False, description="realsense colour sensor: let auto exposure lower the frame rate to expose longer in low light (librealsense's default is on); off keeps the camera at fps, exposure capped at the frame time")
-    exposure_roi: tuple[float, float, float, float] | None = Field((0.0, 0.4, 1.0, 1.0), description="realsense colour sensor: the region auto exposure meters, (x0, y0, x1, y1) as shares of the frame (x right, y down); default the lower 60 %, the ground near the robot, so that a bright sky does not darken the crop; None = the camera's own (whole frame)")
+    exposure_roi: tuple[float, float, float, float] | None = Field((0.0, 0.4, 1.0, 1.0), description="realsense colour sensor: the region auto exposure meters, (x0, y0, x1, y1) as shares of the frame (x right, y down); default the lower 60 %, the ground near the robot, so that a bright sky does not darken the crop; [0, 0, 1, 1] = the whole frame; None (not settable in TOML) = left as the camera has it")
     reduced_decode: bool = Field(True, description="image replays: decode a JPEG at 1/2, 1/4 or 1/8 size (in the DCT) when that still covers the model's tile plan; frame px are then the decoded image's px; off while recording (a recording keeps the frames as they were)")
 
     @field_validator("exposure_roi")
