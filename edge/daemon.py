@@ -722,7 +722,7 @@ def main(argv: list[str] | None = None) -> int:
         rc = EXIT_SOFTWARE
     closed = daemon.shutdown("replay ended" if not daemon.stop_event.is_set() else "daemon stopping")
     log.info("stopped (%d frames processed, %d dropped)", daemon.processed, daemon.slot.dropped)
-    if not closed:  # a Zenoh close still in progress would hold the interpreter's exit
+    if not closed:  # a Zenoh close still in progress would hold an in-process caller's exit (cli() leaves anyway)
         leave(rc)
     return rc
 

@@ -615,11 +615,10 @@ class RealSenseSource(Source):
             return
         x0, y0, x1, y1 = cfg.exposure_roi
         try:
-            roi_sensor = sensor.as_roi_sensor()
-            roi = roi_sensor.get_region_of_interest()
+            roi = rs.region_of_interest()
             roi.min_x, roi.max_x = round(x0 * (width - 1)), round(x1 * (width - 1))
             roi.min_y, roi.max_y = round(y0 * (height - 1)), round(y1 * (height - 1))
-            roi_sensor.set_region_of_interest(roi)
+            sensor.as_roi_sensor().set_region_of_interest(roi)
         except RuntimeError as e:
             log.warning("%s: source.exposure_roi not set (auto exposure meters the whole frame): %s",
                         self.name, _rs_message(e))

@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from edge.source import IMAGE_EXTENSIONS, natural_key
+from edge.tiling import scale_interpolation
 from export.conditions import draw_label, random_camera, random_hard_sun, random_mount, warp_mount
 
 _LABEL_EXTS = tuple(sorted(IMAGE_EXTENSIONS))  # label suffixes tried after the image's own
@@ -99,27 +100,26 @@ def label_rows(labs: np.ndarray) -> list[list[np.ndarray]]:
     return [[r.points for r in gt_rows_from_label(lab)] for lab in labs]
 
 
-def _warp_shrunk(img: np.ndarray, mm: np.ndarray, s: int, kx: float, ky: float) -> np.ndarray:
+def _warp_shrunk(img: np.ndarray, mm: np.ndarray, s: int, kx: float = 1.0, ky: float = 1.0) -> np.ndarray:
     """``img`` through the affine map ``mm`` (2 x 3, source px -> output px) into an s x s view, area
-    averaged where the view shrinks the source (kx, ky: output px per source px along x, y).
+    averaged where the view shrinks the source as the runtime's frames are (kx, ky: output px per
+    source px along x, y; 1 = a plain bilinear warp).
 
-    ``cv2.warpAffine`` has no area averaging (it takes ``INTER_AREA`` as bilinear), so a view shrunk by
-    more than 4/3 would be aliased, unlike the frames the model gets at run time
-    (``edge.tiling.scale_interpolation``: area averaging below 0.75 of the size). The source is first
-    resized with ``INTER_AREA`` by the shrink factors (pixel centres kept: x' = (x + 0.5) k - 0.5),
-    then warped bilinearly at about one to one. Used with ``AugmentSpec.area_views`` (``edge-train
+    ``cv2.warpAffine`` has no area averaging (it takes ``INTER_AREA`` as bilinear), so where
+    ``edge.tiling.scale_interpolation`` would area-average a frame, the source is first resized with
+    ``INTER_AREA`` by the shrink factors (pixel centres kept: x' = (x + 0.5) k - 0.5), then warped
+    bilinearly at about one to one. Area averaging is ``AugmentSpec.area_views`` (``edge-train
     --area-views``); off by default, the views every shipped model was trained on (measured: no gain in
     a 4-epoch fine-tune, docs/experiments.md).
     """
     h, w = img.shape[:2]
-    if min(kx, ky) >= 0.75:
-        return cv2.warpAffine(img, mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     rw, rh = max(1, round(w * min(1.0, kx))), max(1, round(h * min(1.0, ky)))
-    fx, fy = rw / w, rh / h
-    small = cv2.resize(img, (rw, rh), interpolation=cv2.INTER_AREA)
-    to_small = np.array([[fx, 0, 0.5 * fx - 0.5], [0, fy, 0.5 * fy - 0.5], [0, 0, 1]], np.float64)
-    m_small = np.vstack([mm, [0.0, 0.0, 1.0]]) @ np.linalg.inv(to_small)
-    return cv2.warpAffine(small, m_small[:2], (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+    if scale_interpolation(w, h, rw, rh) == cv2.INTER_AREA:
+        fx, fy = rw / w, rh / h
+        img = cv2.resize(img, (rw, rh), interpolation=cv2.INTER_AREA)
+        to_small = np.array([[fx, 0, 0.5 * fx - 0.5], [0, fy, 0.5 * fy - 0.5], [0, 0, 1]], np.float64)
+        mm = (np.vstack([mm, [0.0, 0.0, 1.0]]) @ np.linalg.inv(to_small))[:2]
+    return cv2.warpAffine(img, mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
 
 
 def _random_crop(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.Generator):
@@ -143,10 +143,8 @@ def _random_crop(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.ra
     scale = np.array([[s / cw, 0, 0], [0, s / ch, 0]], np.float64)
     shift = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], np.float64)
     mm = scale @ shift @ np.vstack([m, [0, 0, 1]])
-    if spec.area_views:
-        img_o = _warp_shrunk(img, mm, s, s / cw, s / ch)
-    else:  # bilinear, aliased where it shrinks by more than 4/3 (warpAffine takes INTER_AREA as bilinear)
-        img_o = cv2.warpAffine(img, mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+    # without area_views: bilinear, aliased where it shrinks by more than 4/3 (the shipped lineage)
+    img_o = _warp_shrunk(img, mm, s, *((s / cw, s / ch) if spec.area_views else (1.0, 1.0)))
     lab_o = cv2.warpAffine(lab.astype(np.float32), mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     # keep thin lines alive when shrinking: a pixel counts as row when >= 1/4 covered
     return img_o, (lab_o >= 0.25).astype(np.uint8)

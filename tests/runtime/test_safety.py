@@ -257,7 +257,7 @@ def test_a_replay_loop_of_only_bad_files_exits_66(tmp_path: Path, assets: dict[s
 # a daemon thread still inside OpenCV when the process ends (the capture decoding the next replay
 # frame): the interpreter's finalisation would abort the process (SIGABRT) instead of exiting
 _DECODING_AT_EXIT = """
-import logging, sys, threading, time
+import logging, threading, time
 import cv2, numpy as np
 from edge.process import leave
 buf = cv2.imencode(".png", np.random.default_rng(0).integers(0, 255, (2000, 2000, 3), dtype=np.uint8))[1]
@@ -306,6 +306,7 @@ def test_a_bench_of_only_bad_files_is_one_line_and_exit_2(tmp_path: Path):
         assert p.returncode == 2, p.stderr
         assert p.stderr.strip().splitlines()[-1] == f"edge-bench: {bad}: none of the 3 image file(s) is a usable frame"
         assert "Traceback" not in p.stderr
+
 
 # -- stale frames never steer ------------------------------------------------------------------------
 
