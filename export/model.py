@@ -22,6 +22,7 @@ class UNetSpec:
     levels: int = 4
     input_size: int = 256
     context: int = 0  # dilated residual layers after the bottleneck (dilations 2, 4, 8, ...): wider receptive field
+    strips: int = 0  # strip-pooling residual layers after those (whole-column and whole-row context)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -33,6 +34,7 @@ SPECS: dict[str, UNetSpec] = {
     "edge-wide": UNetSpec(base=24, levels=4, input_size=256),
     "edge-ctx": UNetSpec(base=16, levels=4, input_size=256, context=3),
     "edge-ctx4": UNetSpec(base=16, levels=4, input_size=256, context=4),  # + dilation 16: the whole tile
+    "edge-ctx4s": UNetSpec(base=16, levels=4, input_size=256, context=4, strips=1),  # + strip pooling
     "paper": UNetSpec(base=64, levels=5, input_size=512),
     "tiny": UNetSpec(base=8, levels=3, input_size=64),  # smoke tests only
 }
@@ -61,10 +63,35 @@ class _Context(nn.Module):
         return x + self.body(x)
 
 
+class _Strips(nn.Module):
+    """Strip pooling (Hou et al., CVPR 2020) as a residual layer: x + 1x1(ReLU(BN(conv along x of the
+    column means + conv along y of the row means))), the two means broadcast back over the map.
+
+    Every bottleneck cell sees its whole column (a crop row runs down the image: is this column a row
+    from the near border to the far one?) and its whole image row (the row spacing at that distance)
+    at the cost of two means and two 1-D convolutions. The last 1x1 conv starts at zero: a net that
+    gains this layer computes what it computed without it."""
+
+    def __init__(self, ch: int) -> None:
+        super().__init__()
+        mid = max(ch // 2, 1)
+        self.reduce = nn.Sequential(nn.Conv2d(ch, mid, 1, bias=False), nn.BatchNorm2d(mid), nn.ReLU(inplace=True))
+        self.along_x = nn.Conv2d(mid, mid, (1, 3), padding=(0, 1), bias=False)  # on the (N, mid, 1, W) column means
+        self.along_y = nn.Conv2d(mid, mid, (3, 1), padding=(1, 0), bias=False)  # on the (N, mid, H, 1) row means
+        self.mix = nn.Sequential(nn.BatchNorm2d(mid), nn.ReLU(inplace=True), nn.Conv2d(mid, ch, 1))
+        nn.init.zeros_(self.mix[2].weight)
+        nn.init.zeros_(self.mix[2].bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        r = self.reduce(x)
+        strips = self.along_x(r.mean(dim=2, keepdim=True)) + self.along_y(r.mean(dim=3, keepdim=True))
+        return x + self.mix(strips)
+
+
 class UNet(nn.Module):
     """Encoder of ``levels`` double-conv blocks (channels base * 2**i), max-pool down, ``context``
-    dilated residual layers at the bottleneck, bilinear up + concat skip + double-conv, 1x1 conv to one
-    logit channel."""
+    dilated residual layers and ``strips`` strip-pooling layers at the bottleneck, bilinear up + concat
+    skip + double-conv, 1x1 conv to one logit channel."""
 
     def __init__(self, spec: UNetSpec = SPECS["edge"]) -> None:
         super().__init__()
@@ -73,6 +100,7 @@ class UNet(nn.Module):
         self.down = nn.ModuleList([_block(3, ch[0])] + [_block(ch[i - 1], ch[i]) for i in range(1, len(ch))])
         self.pool = nn.MaxPool2d(2)
         self.context = nn.Sequential(*[_Context(ch[-1], 2 ** (i + 1)) for i in range(spec.context)])
+        self.strips = nn.Sequential(*[_Strips(ch[-1]) for _ in range(spec.strips)])
         self.up = nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False)
         self.dec = nn.ModuleList([_block(ch[i + 1] + ch[i], ch[i]) for i in reversed(range(len(ch) - 1))])
         self.head = nn.Conv2d(ch[0], 1, 1)
@@ -83,7 +111,7 @@ class UNet(nn.Module):
             x = blk(x if i == 0 else self.pool(x))
             skips.append(x)
         skips.pop()
-        x = self.context(x)
+        x = self.strips(self.context(x))
         for blk in self.dec:
             x = blk(torch.cat([self.up(x), skips.pop()], dim=1))
         return self.head(x)
@@ -164,12 +192,14 @@ def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec
 def init_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec, seed: int = 0) -> dict[str, torch.Tensor]:
     """Weights for ``new`` from a trained ``old`` net that compute exactly what the old one computes:
     as is for the same spec; widened (``widen_state``) for a wider base; context layers that ``new``
-    adds (``new.context > old.context``) start as the identity (their last conv is zero).  Depth must
+    adds (``new.context > old.context``) and strip-pooling layers (``new.strips > old.strips``) start as
+    the identity (their last conv is zero).  Depth must
     match (the input size may differ: the net is fully convolutional); a net with context layers cannot
     be widened."""
-    if new.levels != old.levels or new.context < old.context:
-        raise ValueError(f"cannot initialise {new} from {old}: the same levels and no fewer context layers are needed")
-    if new.base != old.base and old.context:
+    if new.levels != old.levels or new.context < old.context or new.strips < old.strips:
+        raise ValueError(f"cannot initialise {new} from {old}: the same levels and no fewer context or strip "
+                         "layers are needed")
+    if new.base != old.base and (old.context or old.strips):
         raise ValueError(f"cannot widen {old}: its context layers would need widening too")
     if new.base == old.base:
         body = dict(old_state)

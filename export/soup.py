@@ -15,6 +15,11 @@ training views (``export.data.augment``, as edge-train draws them, from ``--data
 ``--extra`` folders in proportion) run through the averaged net in train mode without gradients, with a
 cumulative average (``torch.optim.swa_utils.update_bn``). Only the BN buffers change.
 
+When B's net has layers that A's lacks (B was fine-tuned from A with context or strip-pooling layers added
+as the identity, ``edge-train --init A --spec ...``), A is first lifted to B's architecture exactly as that
+fine-tune started (``export.model.init_state`` with B's seed): A's weights then are B's starting point, and
+the average runs along the fine-tune's own path (the new layers' zero output conv grows with alpha).
+
 Writes ``<out>/best.pt`` (an edge-train checkpoint: ``edge-export`` takes it; its threshold chosen on
 val like edge-train's), ``<out>/args.json`` and ``<out>/log.jsonl`` (one line: the val metrics), so
 ``edge-model-card`` can describe it like a training run.
@@ -34,7 +39,7 @@ import numpy as np
 import torch
 
 from export.data import AugmentSpec, augment, label_rows, load_split
-from export.model import UNet, UNetSpec, count_parameters
+from export.model import UNet, UNetSpec, count_parameters, init_state
 from export.train import _to_tensor, evaluate
 
 
@@ -111,9 +116,15 @@ def main(argv: list[str] | None = None) -> int:
                 cks[name] = _load(p)
             except (OSError, RuntimeError, ValueError, EOFError) as e:
                 raise ValueError(f"{p}: {e}") from e
-        if cks["a"]["spec"] != cks["b"]["spec"]:
-            raise ValueError(f"{args.a} and {args.b}: different specs {cks['a']['spec']} / {cks['b']['spec']}")
-        spec = UNetSpec(**cks["a"]["spec"])
+        spec = UNetSpec(**cks["b"]["spec"])
+        lifted = cks["a"]["spec"] != cks["b"]["spec"]
+        if lifted:  # B adds layers to A's net: A as B's fine-tune started (the identity layers, B's seed)
+            try:
+                cks["a"]["model"] = init_state(cks["a"]["model"], UNetSpec(**cks["a"]["spec"]), spec,
+                                               int(cks["b"].get("seed") or 0))
+            except ValueError as e:
+                raise ValueError(f"{args.a} and {args.b}: different specs {cks['a']['spec']} / "
+                                 f"{cks['b']['spec']} ({e})") from e
         state = average_states(cks["a"]["model"], cks["b"]["model"], args.alpha)
         tr_imgs, tr_labs = load_split(args.data / "train")
         for extra in args.extra:
@@ -133,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.save({"model": net.state_dict(), "epoch": 0, "best": metrics["val_iou"], "spec": spec.to_dict(),
                 "metrics": rec, "threshold": metrics["val_threshold"], "loss": cks["b"].get("loss"),
                 "seed": args.seed, "soup": {"a": str(args.a), "b": str(args.b), "alpha": args.alpha,
-                                            "recalib_views": used}}, args.out / "best.pt")
+                                            "recalib_views": used, "a_lifted": lifted}}, args.out / "best.pt")
     (args.out / "args.json").write_text(json.dumps({
         "soup_of": [str(args.a), str(args.b)], "alpha": args.alpha, "recalib": used, "grey": args.grey,
         "data": str(args.data), "extra": [str(e) for e in args.extra], "seed": args.seed, "init": str(args.b),
@@ -143,7 +154,8 @@ def main(argv: list[str] | None = None) -> int:
         "loss": cks["b"].get("loss"), "batch": 16, "train_images": len(tr_imgs), "val_images": len(va_imgs)},
         indent=2))
     (args.out / "log.jsonl").write_text(json.dumps(rec) + "\n")
-    print(f"edge-soup: {args.out / 'best.pt'}: alpha {args.alpha}, BN from {used} views, val IoU "
+    print(f"edge-soup: {args.out / 'best.pt'}: alpha {args.alpha}" + (", A lifted to B's layers" if lifted else "")
+          + f", BN from {used} views, val IoU "
           f"{metrics['val_iou']:.4f} at {metrics['val_threshold']} ({rec['seconds']} s)", file=sys.stderr)
     return 0
 

@@ -80,3 +80,9 @@ bash runs/candidates/score.sh dist2aa runs/dist2aa/last.pt
 python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist2b,dist2aa}/suite/suite.json \
   > runs/candidates/compare-dist2aa.txt
 # not shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
+# Round 7 (2026-12-20 UTC, the same AMD EPYC machine): a strip-pooling layer at the bottleneck (spec edge-ctx4s,
+# export.model._Strips), added to wise as the identity: strip1 = dist2b's recipe (runs/strip1/COMMAND.txt),
+# strip2 = gen4's recipe (runs/strip2/COMMAND.txt); each recipe's old run is the control.
+bash runs/candidates/score.sh strip1 runs/strip1/last.pt
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist2b,strip1}/suite/suite.json \
+  > runs/candidates/compare-strip1.txt

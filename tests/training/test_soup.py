@@ -61,6 +61,39 @@ def test_soup_writes_a_checkpoint_edge_export_can_read_with_bn_re_estimated(two_
     assert json.loads((out / "log.jsonl").read_text())["val_iou"] == ck["metrics"]["val_iou"]
 
 
+def test_a_fine_tune_that_added_layers_is_averaged_with_its_parent_lifted(two_runs, tmp_path: Path) -> None:
+    """B = A with a strip-pooling layer added (as edge-train --init does), then trained: A is lifted to B's
+    layers as B's fine-tune started (init_state with B's seed), so alpha 0 computes A's function exactly and
+    alpha 1 is B's weights."""
+    from export.model import init_state
+
+    root, a, _ = two_runs
+    cka = torch.load(a, weights_only=False)
+    spec_a = UNetSpec(**cka["spec"])
+    spec_b = UNetSpec(**{**cka["spec"], "strips": 1})
+    start = init_state(cka["model"], spec_a, spec_b, 5)
+    trained = {k: v + 0.05 * torch.randn_like(v) if v.is_floating_point() and "running" not in k else v.clone()
+               for k, v in start.items()}
+    b = tmp_path / "b.pt"
+    torch.save({"model": trained, "spec": spec_b.to_dict(), "seed": 5, "epoch": 0, "loss": "bce_dice"}, b)
+    x = torch.rand(2, 3, 64, 64)
+    net_a = UNet(spec_a)
+    net_a.load_state_dict(cka["model"])
+    for alpha, want in (("0", None), ("1", trained)):
+        out = tmp_path / f"soup{alpha}"
+        assert soup.main([str(a), str(b), "--alpha", alpha, "--out", str(out), "--data", str(root / "crdld"),
+                          "--recalib", "0", "--threads", "1"]) == 0
+        ck = torch.load(out / "best.pt", weights_only=False)
+        assert ck["spec"] == spec_b.to_dict() and ck["soup"]["a_lifted"] is True
+        if want is None:
+            net = UNet(spec_b)
+            net.load_state_dict(ck["model"])
+            with torch.no_grad():
+                assert torch.allclose(net.eval()(x), net_a.eval()(x), atol=1e-5)  # A's function, B's layers
+        else:
+            assert all(torch.equal(ck["model"][k], want[k]) for k in want)
+
+
 def test_bad_inputs_are_one_line_and_exit_2(two_runs, tmp_path: Path, capsys) -> None:
     root, a, _ = two_runs
     other = tmp_path / "other.pt"

@@ -202,6 +202,44 @@ def test_context_layers_start_as_the_identity_then_train() -> None:
     assert reach(_random_net(old)) == 0.0 and reach(c) > 0.0
 
 
+def test_strip_pooling_starts_as_the_identity_sees_whole_columns_and_exports(tmp_path: Path) -> None:
+    """A strip-pooling layer (edge-ctx4s) added to a trained net computes what the net computed; a gradient
+    step reaches it; once trained it carries a change at the top of a column to the bottom of that column
+    (a distance the net alone does not reach); and the exported ONNX graph runs in onnxruntime as in torch."""
+    import onnxruntime as ort
+
+    from export.model import UNetSpec, init_state
+
+    old, new = UNetSpec(base=8, levels=3, input_size=64), UNetSpec(base=8, levels=3, input_size=64, strips=1)
+    a = _random_net(old)
+    b, x = _same_function(a, new, init_state(a.state_dict(), old, new))
+    b.train()
+    b(x).square().mean().backward()
+    assert b.strips[0].mix[2].weight.grad.abs().sum() > 0  # the zero conv gets a gradient
+    with pytest.raises(ValueError, match="fewer context or strip"):
+        init_state(b.state_dict(), new, old)
+
+    def reach(net: UNet) -> float:  # a change at (row 2, col 32) seen at (row 60, col 32): 58 px down
+        z = torch.zeros(1, 3, 64, 64)
+        z2 = z.clone()
+        z2[0, :, 2, 32] = 10.0
+        with torch.no_grad():
+            return float((net(z2) - net(z))[0, 0, 60, 32].abs())
+
+    c = _random_net(new)
+    assert reach(_random_net(old)) == 0.0 and reach(c) > 0.0
+
+    ck = tmp_path / "strips.pt"
+    torch.save({"model": c.state_dict(), "spec": new.to_dict(), "epoch": 0}, ck)
+    path = tmp_path / "strips.onnx"
+    onnx_export.export_fp32(ck, path)  # the project's exporter (dynamic batch)
+    xs = torch.rand(3, 3, 64, 64)
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    with torch.no_grad():
+        want = ProbabilityHead(c).eval()(xs).numpy()
+    assert np.abs(sess.run(None, {"image": xs.numpy()})[0] - want).max() < 1e-4
+
+
 def test_centre_target_peaks_on_the_label_centre_line() -> None:
     y = np.zeros((2, 1, 64, 64), np.float32)
     y[0, 0, :, 30:35] = 1.0                                  # a 5 px band, centre column 32; label 1 is empty
