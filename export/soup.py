@@ -93,7 +93,7 @@ def _load(path: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="edge-soup", description=__doc__.split("\n\n")[0])
     ap.add_argument("a", type=Path, help="checkpoint A (alpha = 0)")
-    ap.add_argument("b", type=Path, help="checkpoint B (alpha = 1), same architecture")
+    ap.add_argument("b", type=Path, help="checkpoint B (alpha = 1): the same architecture, or A's with layers added")
     ap.add_argument("--alpha", type=float, default=0.5, help="weight of B, 0..1")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--data", type=Path, required=True, help="CRDLD root (train/ for BN, val/ for the threshold)")

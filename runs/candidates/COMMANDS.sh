@@ -86,3 +86,16 @@ python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json run
 bash runs/candidates/score.sh strip1 runs/strip1/last.pt
 python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist2b,strip1}/suite/suite.json \
   > runs/candidates/compare-strip1.txt
+bash runs/candidates/score.sh strip2 runs/strip2/last.pt
+edge-soup runs/wise/best.pt runs/strip2/last.pt --alpha 0.3 --out /work/cand/ws2-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh ws2-30 /work/cand/ws2-30/run/best.pt
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{gen4,wg4-30,strip2,ws2-30}/suite/suite.json \
+  > runs/candidates/compare-strip2.txt
+# the closest pair on all 237 val images, six conditions (suite-full6), wise then strip2:
+C=greyscale,nir-like,pitch-40,pitch-50,sun-hard,clean
+edge-suite ../shared/crdld/val --out runs/candidates/soup3-50/suite-full6 --conditions $C --rendered 0 --no-progress
+edge-suite ../shared/crdld/val --out runs/candidates/strip2/suite-full6 --conditions $C --rendered 0 \
+  --model /work/cand/strip2/models/croprow_unet_int8.onnx --no-progress
+python3 runs/candidates/compare.py runs/candidates/{soup3-50,strip2}/suite-full6/suite.json > runs/candidates/compare-strip2-full6.txt
+python runs/candidates/infer_ab.py edge/models/croprow_unet_int8.onnx /work/cand/{strip2,strip1,ws2-30}/models/croprow_unet_int8.onnx
+# not shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).

@@ -38,8 +38,10 @@ def main(paths: list[str]) -> None:
     for n, t in zip(names, tables, strict=True):
         real = [v[0] for k, v in t.items() if not k.startswith("render:")]
         ren = [v[0] for k, v in t.items() if k.startswith("render:")]
-        print(f"{n[:12].ljust(12)} real-image conditions: mean {np.mean(real):.4f} min {min(real):.3f};"
-              f" rendered: mean {np.mean(ren):.4f} min {min(ren):.3f}")
+        def stat(v: list[float]) -> str:
+            return f"mean {np.mean(v):.4f} min {min(v):.3f}" if v else "none"
+
+        print(f"{n[:12].ljust(12)} real-image conditions: {stat(real)}; rendered: {stat(ren)}")
 
 
 if __name__ == "__main__":
