@@ -193,14 +193,13 @@ def init_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec,
     """Weights for ``new`` from a trained ``old`` net that compute exactly what the old one computes:
     as is for the same spec; widened (``widen_state``) for a wider base; context layers that ``new``
     adds (``new.context > old.context``) and strip-pooling layers (``new.strips > old.strips``) start as
-    the identity (their last conv is zero).  Depth must
-    match (the input size may differ: the net is fully convolutional); a net with context layers cannot
-    be widened."""
+    the identity (their last conv is zero).  Depth must match (the input size may differ: the net is
+    fully convolutional); a net with context or strip layers cannot be widened."""
     if new.levels != old.levels or new.context < old.context or new.strips < old.strips:
         raise ValueError(f"cannot initialise {new} from {old}: the same levels and no fewer context or strip "
                          "layers are needed")
     if new.base != old.base and (old.context or old.strips):
-        raise ValueError(f"cannot widen {old}: its context layers would need widening too")
+        raise ValueError(f"cannot widen {old}: its context or strip layers would need widening too")
     if new.base == old.base:
         body = dict(old_state)
     else:

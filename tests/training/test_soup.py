@@ -90,6 +90,8 @@ def test_a_fine_tune_that_added_layers_is_averaged_with_its_parent_lifted(two_ru
             net.load_state_dict(ck["model"])
             with torch.no_grad():
                 assert torch.allclose(net.eval()(x), net_a.eval()(x), atol=1e-5)  # A's function, B's layers
+            # and exactly B's starting point (the new layer drawn with B's seed), not another draw
+            assert all(torch.equal(ck["model"][k], start[k]) for k in start if k.startswith("strips."))
         else:
             assert all(torch.equal(ck["model"][k], want[k]) for k in want)
 
