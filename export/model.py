@@ -47,6 +47,15 @@ def _block(cin: int, cout: int) -> nn.Sequential:
     )
 
 
+def _zero_conv(cin: int, cout: int) -> nn.Conv2d:
+    """A 1x1 conv whose weights and bias start at zero: the last layer of a residual branch that a
+    trained net gains as the identity."""
+    conv = nn.Conv2d(cin, cout, 1)
+    nn.init.zeros_(conv.weight)
+    nn.init.zeros_(conv.bias)
+    return conv
+
+
 class _Context(nn.Module):
     """x + 1x1(ReLU(BN(dilated 3x3(x)))): one residual layer of bottleneck context. The 1x1 conv starts
     at zero, so a net that gains these layers computes what it computed without them."""
@@ -55,9 +64,7 @@ class _Context(nn.Module):
         super().__init__()
         mid = max(ch // 2, 1)
         self.body = nn.Sequential(nn.Conv2d(ch, mid, 3, padding=dilation, dilation=dilation, bias=False),
-                                  nn.BatchNorm2d(mid), nn.ReLU(inplace=True), nn.Conv2d(mid, ch, 1))
-        nn.init.zeros_(self.body[3].weight)
-        nn.init.zeros_(self.body[3].bias)
+                                  nn.BatchNorm2d(mid), nn.ReLU(inplace=True), _zero_conv(mid, ch))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return x + self.body(x)
@@ -78,9 +85,7 @@ class _Strips(nn.Module):
         self.reduce = nn.Sequential(nn.Conv2d(ch, mid, 1, bias=False), nn.BatchNorm2d(mid), nn.ReLU(inplace=True))
         self.along_x = nn.Conv2d(mid, mid, (1, 3), padding=(0, 1), bias=False)  # on the (N, mid, 1, W) column means
         self.along_y = nn.Conv2d(mid, mid, (3, 1), padding=(1, 0), bias=False)  # on the (N, mid, H, 1) row means
-        self.mix = nn.Sequential(nn.BatchNorm2d(mid), nn.ReLU(inplace=True), nn.Conv2d(mid, ch, 1))
-        nn.init.zeros_(self.mix[2].weight)
-        nn.init.zeros_(self.mix[2].bias)
+        self.mix = nn.Sequential(nn.BatchNorm2d(mid), nn.ReLU(inplace=True), _zero_conv(mid, ch))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         r = self.reduce(x)

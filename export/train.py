@@ -168,7 +168,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return ap.parse_args(argv)
 
 
-def _context_added(n: int, kind: str = "context") -> str:
+def _layers_added(n: int, kind: str = "context") -> str:
     return "" if n == 0 else f", {n} {kind} layer{'s' if n > 1 else ''} added"
 
 
@@ -244,8 +244,8 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
             print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1}"
                   + ("" if init_spec.base == spec.base else f", widened from base {init_spec.base} to {spec.base}")
-                  + _context_added(spec.context - init_spec.context)
-                  + _context_added(spec.strips - init_spec.strips, "strip-pooling") + ")",
+                  + _layers_added(spec.context - init_spec.context)
+                  + _layers_added(spec.strips - init_spec.strips, "strip-pooling") + ")",
                   file=sys.stderr)
         (args.out / "args.json").write_text(json.dumps({**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                                                         "extra": [str(e) for e in args.extra], "extra_images": n_extra,

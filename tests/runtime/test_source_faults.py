@@ -232,9 +232,6 @@ class FakeColourSensor:
     def as_roi_sensor(self) -> FakeColourSensor:
         return self
 
-    def get_region_of_interest(self):
-        return rs.region_of_interest()
-
     def set_region_of_interest(self, roi) -> None:
         if self.refuse:
             raise RuntimeError("failed to set auto-exposure ROI")
