@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 from skimage.morphology import skeletonize
@@ -11,6 +13,7 @@ from edge.rows.centres import _points_image, _run_centres, _subpixel_x
 from edge.rows.clustering import _leaders, dbscan_precomputed
 from edge.rows.fan import _fan_rows, _to_mask_px, _vanishing_point
 from edge.rows.fit import _make_rows, _Models, _refine
+from edge.rows.frame import to_frame
 from edge.rows.geometry import Centres, WorkGrid
 from edge.rows.hough import _hough_candidates, _hough_directed
 from edge.rows.prior import apply_prior
@@ -143,5 +146,15 @@ def extract_rows(mask: np.ndarray, cfg: RowsConfig | None = None, threshold: flo
                 rows = [_to_mask_px(r, sx, sy, W, H) for r in fan]
     if cfg.row_prior:  # step 9: regular spacing (drop rows between rows, fill gaps, centre on bands)
         rows = apply_prior(rows, strength, near_mask, vp, cfg, threshold, grid)
+    if (hw, ww) != (H, W):  # ends on the working grid's borders onto the mask's, x_bottom on its line
+        rows = [_on_mask_borders(r, (hw, ww), (H, W)) for r in rows]
     rows.sort(key=lambda r: r.x_bottom)
     return rows
+
+
+def _on_mask_borders(row: Row, work_hw: tuple[int, int], mask_hw: tuple[int, int]) -> Row:
+    """A row in mask px found on a smaller working grid, its ends on the grid's borders moved onto the
+    mask's (``edge.rows.frame.to_frame``) and ``x_bottom`` where its polyline meets y = H - 1."""
+    (hw, ww), (H, W) = work_hw, mask_hw
+    r = to_frame(row.scaled(ww / W, hw / H), (hw, ww), (W, H))
+    return replace(r, x_bottom=float(r.x_at(H - 1.0)))

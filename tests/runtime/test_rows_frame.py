@@ -54,3 +54,25 @@ def test_a_row_leaving_through_the_side_ends_on_the_side_border():
     assert float(f.points[-1, 0]) == pytest.approx(0.0, abs=1e-3)
     assert float(f.points[0, 1]) == pytest.approx(349.0, abs=1e-3)
     assert f.x_bottom == pytest.approx(float(f.x_at(349.0)), abs=1e-2)
+
+
+@pytest.mark.parametrize("vanishing_point", [True, False])
+@pytest.mark.parametrize("mask_h", [512, 720])
+def test_rows_of_a_mask_taller_than_the_working_grid_meet_its_borders(mask_h, vanishing_point):
+    """extract_rows on a mask larger than rows.work_height (the classical baseline's 512 px masks, any
+    caller's own): the rows are found on the 256 px working grid, yet still run from the mask's last
+    pixel row to its first, and x_bottom lies on the row's line there (the fan path used to leave it
+    at the working grid's bottom row, half a working pixel up)."""
+    from edge.config import RowsConfig
+
+    w = round(mask_h * 16 / 9)
+    m = _oblique_mask(mask_h, w)
+    rows = extract_rows(m, RowsConfig(vanishing_point=vanishing_point))
+    assert len(rows) == 3
+    truth = [(round(xb * w), round(xt * w)) for xb, xt in ((0.2, 0.35), (0.5, 0.5), (0.8, 0.65))]
+    for r, (xb, xt) in zip(rows, truth, strict=True):
+        ys = r.points[:, 1]
+        assert float(ys.max()) == mask_h - 1.0 and float(ys.min()) == 0.0
+        assert r.x_bottom == pytest.approx(float(r.x_at(mask_h - 1.0)), abs=1e-3)
+        assert abs(r.x_bottom - xb) < 0.5 * mask_h / 256  # within half a working pixel of the drawn line
+        assert abs(float(r.x_at(0.0)) - xt) < 0.5 * mask_h / 256
