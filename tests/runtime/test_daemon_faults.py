@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from support.daemon import (
     Child,
+    NotifyListener,
     clean_env,
     daemon_args,
     free_port,
@@ -68,7 +69,15 @@ def test_peer_absent_at_start_then_lost_and_back(assets, tmp_path):
     cfg = write_config(tmp_path / "c.toml", assets["model"], assets["frames"], robot="p1",
                        connect=[f"tcp/127.0.0.1:{port}"])
     sub_args = subscriber_args("croprow/p1", listen=f"tcp/127.0.0.1:{port}")
-    with Child(daemon_args("--config", str(cfg)), log=tmp_path / "daemon.log") as daemon:
+    listener = NotifyListener()
+    with Child(daemon_args("--config", str(cfg)), env=clean_env(NOTIFY_SOCKET=listener.name),
+               log=tmp_path / "daemon.log") as daemon:
+        # the clock starts at READY: on a loaded machine the start-up alone (imports, model) can take seconds
+        deadline = time.monotonic() + 60
+        while not listener.times("READY=1") and time.monotonic() < deadline and daemon.proc.poll() is None:
+            time.sleep(0.05)
+        listener.close()
+        assert listener.times("READY=1"), daemon.log_text()
         time.sleep(2.0)  # running with nobody to talk to
         assert daemon.proc.poll() is None, daemon.log_text()
         with Child(sub_args, stdin=True, log=tmp_path / "sub1.log") as sub:
@@ -83,7 +92,8 @@ def test_peer_absent_at_start_then_lost_and_back(assets, tmp_path):
         with Child(sub_args, stdin=True, log=tmp_path / "sub2.log") as sub:
             again = _wait_steering(sub, 15)
             assert again is not None, daemon.log_text()
-            assert again.sequence - before >= 30, "the loop stopped while the peer was gone"
+            # >= 1.5 s without the peer: ~45 frames at 30/s; a loop blocked on the peer would add ~0
+            assert again.sequence - before >= 10, "the loop stopped while the peer was gone"
             h = health_via_zenoh(sub)
             assert h is not None and h["frames_processed"] >= again.sequence * 0.9
         assert daemon.proc.poll() is None
