@@ -18,6 +18,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from steady_heap import steady_heap
 
 from edge.config import Config
 from edge.pipeline import Pipeline
@@ -114,6 +115,7 @@ def score(path: Path, sets: list[str], verbose: bool = False,
 
 
 def main() -> int:
+    steady_heap()  # the row stage's ms/img as inside the pipeline (runs/steady_heap.py)
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("cache")

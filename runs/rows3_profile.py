@@ -14,6 +14,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from steady_heap import steady_heap
 
 import edge.rows.extract as ex
 from edge.config import Config
@@ -29,6 +30,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--set", nargs="*", default=[])
     a = ap.parse_args()
+    steady_heap()  # the pipeline's steady-state heap (runs/steady_heap.py): no page faults per mask
     acc: dict[str, float] = defaultdict(float)
 
     def wrap(name, f):

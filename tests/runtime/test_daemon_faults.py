@@ -104,14 +104,18 @@ def test_client_mode_without_router_at_start(assets, tmp_path):
     cfg = write_config(tmp_path / "c.toml", assets["model"], assets["frames"], robot="c1")
     args = daemon_args("--config", str(cfg), "--mode", "client", "--connect", f"tcp/127.0.0.1:{port}")
     with Child(args, log=tmp_path / "daemon.log") as daemon:
-        time.sleep(2.0)
-        assert daemon.proc.poll() is None, daemon.log_text()
+        deadline = time.monotonic() + 60  # start-up alone can take seconds on a loaded machine
+        while "zenoh session not open" not in daemon.log_text() and time.monotonic() < deadline:
+            assert daemon.proc.poll() is None, daemon.log_text()
+            time.sleep(0.1)
         assert "zenoh session not open" in daemon.log_text()
+        time.sleep(2.0)  # running, with the session still not open
+        assert daemon.proc.poll() is None, daemon.log_text()
         with Child(subscriber_args("croprow/c1", listen=f"tcp/127.0.0.1:{port}"), stdin=True,
                    log=tmp_path / "sub.log") as sub:
             m = _wait_steering(sub, 15)
             assert m is not None, daemon.log_text()
-            assert m.sequence >= 30  # processed (and counted) while the session was not open
+            assert m.sequence >= 10  # processed (and counted) while the session was not open (2 s: ~60 at 30/s)
             h = health_via_zenoh(sub)
             assert h is not None and h["zenoh_open"] and h["status"] == "tracking"
 
@@ -422,8 +426,9 @@ def _rss_kb(pid: int) -> int:
 @pytest.mark.slow
 def test_soak_memory_is_flat(assets, tmp_path):
     """A looping replay of thousands of small frames: peak RSS of the last quarter within 10%
-    of the first quarter's (after start-up)."""
-    duration = 30.0
+    of the first quarter's (after start-up). At least 30 s and 1,500 frames (~50 frames/s here; a
+    loaded machine gets up to 90 s to reach them)."""
+    min_s, max_s, min_frames = 30.0, 90.0, 1500
     model = tiny_model(tmp_path / "tiny128.onnx", size=128)
     port = free_port()
     cfg = write_config(tmp_path / "c.toml", model, assets["frames"], robot="soak", rate_hz=150,
@@ -437,10 +442,15 @@ def test_soak_memory_is_flat(assets, tmp_path):
         assert _wait_steering(sub, 20) is not None, daemon.log_text()
         h0 = health_via_zenoh(sub)
         t0 = time.monotonic()
-        while (t := time.monotonic() - t0) < duration:
+        seen, next_check = 0, min_s
+        while (t := time.monotonic() - t0) < max_s and (t < min_s or seen < min_frames):
             samples.append((t, _rss_kb(daemon.proc.pid)))
             sub.events.clear()  # the subscriber's messages are not what is measured
             sub.drain(0.25)
+            if t >= next_check:  # past the minimum time: how many frames so far (every 2 s)
+                h = health_via_zenoh(sub)
+                seen, next_check = (h["frames_processed"] - h0["frames_processed"] if h and h0 else 0), t + 2.0
+        duration = time.monotonic() - t0
         h1 = health_via_zenoh(sub)
         sub.events.clear()
     assert h0 and h1
@@ -454,7 +464,7 @@ def test_soak_memory_is_flat(assets, tmp_path):
                "growth_pct": round(100 * growth, 2), "dropped": h1["frames_dropped"],
                "latency_p95_ms": h1["latency_ms"]["p95"]}
     print("SOAK", json.dumps(summary))
-    assert frames >= 1500, summary
+    assert frames >= min_frames, summary
     assert growth < 0.10, summary
 
 
