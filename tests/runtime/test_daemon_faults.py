@@ -459,7 +459,7 @@ def test_soak_memory_is_flat(assets, tmp_path):
     last = max(kb for t, kb in samples if t >= 3 * q)
     frames = h1["frames_processed"] - h0["frames_processed"]
     growth = (last - first) / first
-    summary = {"frames": frames, "seconds": duration, "fps": round(frames / duration, 1),
+    summary = {"frames": frames, "seconds": round(duration, 1), "fps": round(frames / duration, 1),
                "rss_first_quarter_peak_mb": round(first / 1024, 1), "rss_last_quarter_peak_mb": round(last / 1024, 1),
                "growth_pct": round(100 * growth, 2), "dropped": h1["frames_dropped"],
                "latency_p95_ms": h1["latency_ms"]["p95"]}
