@@ -333,10 +333,15 @@ def test_foxglove_live_view_serves_steering_and_overlay_on_localhost(tmp_path):
         ws.send(json.dumps({"op": "subscribe", "subscriptions": [
             {"id": 1, "channelId": channels["/croprow/steering"]}, {"id": 2, "channelId": channels["/croprow/overlay"]}]}))
         got: dict[int, bytes] = {}
+        # the first frames may go out as stale stops on a loaded machine (the first inference is the
+        # slowest): wait for a steering message of a fresh frame
         while time.monotonic() < deadline and len(got) < 2:
             m = ws.recv()
             if isinstance(m, bytes) and m[0] == 1:   # message data: op, subscription id, log time, payload
-                got.setdefault(int.from_bytes(m[1:5], "little"), m[13:])
+                sub_id, payload = int.from_bytes(m[1:5], "little"), m[13:]
+                if sub_id == 1 and json.loads(payload)["status"] == "stale":
+                    continue
+                got.setdefault(sub_id, payload)
         ws.close()
         # wait for the daemon's loop (and its signal handler) before stopping it
         while "ready:" not in d.log_text() and time.monotonic() < deadline:
