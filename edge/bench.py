@@ -270,6 +270,7 @@ def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool =
     kept_frames: list[Any] = []
     statuses: dict[str, int] = {}
     rows_seen: list[int] = []
+    rows_by_source: dict[str, list[float]] = {"search": [], "track": []}
     bad = 0
     bar = _Progress(warmup + frames, progress and (warmup + frames) >= 20, "edge-bench")
     try:
@@ -311,6 +312,7 @@ def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool =
                     by_sub[toggle.subscribed].append((t3 - t0) * 1e3)
                 statuses[result.steering.status] = statuses.get(result.steering.status, 0) + 1
                 rows_seen.append(len(result.rows))
+                rows_by_source[result.rows_source].append(result.timings_ms.get("rows", 0.0))
                 if len(kept_frames) < paper_frames:
                     kept_frames.append(frame)
             bar.update()
@@ -354,6 +356,9 @@ def run_bench(cfg, replay: Path, frames: int, warmup: int, compare_paper: bool =
                   "threshold": pipeline.threshold},
         "machine": machine_info(cfg.model.threads),
         "rows_per_frame_mean": float(np.mean(rows_seen)) if rows_seen else 0.0,
+        # the row stage per source: the full search, or the last frame's rows followed (rows.track)
+        "rows_followed_share": len(rows_by_source["track"]) / max(1, len(rows_seen)),
+        "rows_by_source": {k: percentiles(v) if v else None for k, v in rows_by_source.items()},
         "steering_status": statuses,
     }
     report["outside_inference_share"] = ((e2e["p50_ms"] - report["stages"]["infer"]["p50_ms"]) / e2e["p50_ms"]
@@ -511,6 +516,11 @@ def format_table(report: dict[str, Any]) -> str:
         lines.append(f"{name:<12}{st['p50_ms']:>10.2f}{st['p95_ms']:>10.2f}{st['p99_ms']:>10.2f}{st['mean_ms']:>10.2f}")
     lines.append(f"fps {report['fps']:.1f}   cpu {report['cpu_percent']:.0f} %   peak RSS {report['peak_rss_mb']:.0f} MB"
                  f"   rows/frame {report['rows_per_frame_mean']:.2f}   status {report['steering_status']}")
+    by = report.get("rows_by_source") or {}
+    if by.get("track"):
+        srch = by.get("search") or {"p50_ms": float("nan")}
+        lines.append(f"rows: {100 * report['rows_followed_share']:.0f} % of frames followed the last frame's rows "
+                     f"(rows p50 {by['track']['p50_ms']:.2f} ms), the others searched ({srch['p50_ms']:.2f} ms)")
     tp = report.get("throughput", {})
     if "overlapped_fps" in tp:
         ol = tp["overlapped_latency"]

@@ -165,6 +165,16 @@ class RowsConfig(_Strict):
     prior_band_frac: float = Field(0.35, gt=0, le=1, description="prior: a row moves to the centre of its mask band when the band (above half its peak strength) is wider than this share of the spacing")
     prior_crest: float = Field(0.8, gt=0, le=1, description="prior: ... and only when the mask along the row is below this share of the band's peak (1 = also rows on a flat band's crest)")
     min_strong_support: float = Field(0.1, ge=0, le=1, description="evidence: a row needs the mask at or above the model threshold itself (not only its threshold_share) along this share of its visible length (0 = off)")
+    track: bool = Field(True, description="follow the previous frame's rows into the next frame of the same stream (edge.rows.track) and run the full search only when this frame's mask does not confirm every one of them, or every track_redetect_every frames (off = the full search on every frame)")
+    track_redetect_every: int = Field(4, ge=1, le=30, description="track: the full search runs at least on every this-many-th frame (it finds rows coming into view; 1 = every frame)")
+    track_max_gap_s: float = Field(0.25, gt=0, le=2, description="track: frames further apart than this (camera stamps), or not consecutive, start with the full search, s")
+    track_max_rows: int = Field(16, ge=1, description="track: more rows than this are not followed")
+    track_step_px: float = Field(2.0, ge=1, le=8, description="track: rows are sampled every this many working px of height")
+    track_search_frac: float = Field(0.08, gt=0, le=0.5, description="track: a row is looked for this share of the height either side of where it was (and at most half-way to its neighbour)")
+    track_min_support: float = Field(0.6, ge=0, le=1, description="track: every followed row keeps mask support along at least this share of its support in the last frame (and min_support of its visible length)")
+    track_max_shift_frac: float = Field(0.25, gt=0, le=1, description="track: a row that moved by more than this share of the local row spacing (mean over its visible length) is not followed")
+    track_band_frac: float = Field(0.3, gt=0, le=0.5, description="track: mask farther than this share of the local spacing from every row is untracked")
+    track_max_untracked: float = Field(0.15, ge=0, le=1, description="track: untracked mask between the outermost rows on more than this share of the image rows (a row the set skips, another field, weeds) runs the full search; rows coming into view beside them wait for the next full search")
 
 
 class QualityConfig(_Strict):

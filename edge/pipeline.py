@@ -22,6 +22,7 @@ from edge.inference import RowModel
 from edge.row_ends import RowEnd, find_row_ends, green_map
 from edge.rows import Row, extract_rows
 from edge.rows.frame import to_frame
+from edge.rows.track import follow_rows
 from edge.source import Frame
 from edge.steering import SteeringEstimate, SteeringEstimator, _intrinsics_at
 from edge.tiling import (
@@ -54,6 +55,7 @@ class Result:
     timings_ms: dict[str, float] = field(default_factory=dict)
     threshold: float = 0.5
     quality: Quality | None = None
+    rows_source: str = "search"  # "search": the full row search; "track": the last frame's rows followed
 
     def mask_at_frame(self) -> np.ndarray:
         """(H, W) float32 probabilities at the frame's own resolution."""
@@ -79,6 +81,17 @@ class Front:
     scaled: np.ndarray | None = None  # the frame as resized for the tiles (reused for the plant evidence)
 
 
+@dataclass(frozen=True)
+class _Followed:
+    """The rows of a stream's last frame, for ``edge.rows.track`` (working px, after the evidence check)."""
+
+    rows: list[Row]
+    seq: int
+    stamp_ns: int
+    shape: tuple[int, int]
+    run: int  # frames followed since the last full search
+
+
 class Pipeline:
     """Holds the model session, the tile plans per frame size and the steering state."""
 
@@ -89,6 +102,10 @@ class Pipeline:
         self.threshold = float(m.threshold if m.threshold is not None else self.model.info.threshold)
         self.steering = SteeringEstimator(self.cfg.steering)
         self._plans: dict[tuple[int, int], TilePlan] = {}
+        self._followed: _Followed | None = None
+        self.rows_source = "search"  # how the last ``rows`` call found its rows
+        self.track_miss = "first"  # ... and why it did not follow the last frame's rows: off, first (none),
+        # gap (not the next frame of the stream), redetect, or follow_rows' reason
 
     @property
     def rows_threshold(self) -> float:
@@ -153,13 +170,34 @@ class Pipeline:
         t["stitch"] = (time.perf_counter() - t2) * 1e3
         return mask, scaled
 
-    def rows(self, work_mask: np.ndarray, frame_wh: tuple[int, int]) -> list[Row]:
+    def rows(self, work_mask: np.ndarray, frame_wh: tuple[int, int], frame: Frame | None = None) -> list[Row]:
         """Rows of a working-resolution mask, in frame px (frame_wh = (width, height)), found above
-        ``rows_threshold``."""
-        found = extract_rows(work_mask, self.cfg.rows, threshold=self.rows_threshold)
-        need = self.cfg.rows.min_strong_support
-        if need > 0:  # evidence: the mask must reach the model threshold itself along the row
-            found = [r for r in found if strong_support(work_mask, r.points, self.threshold) >= need]
+        ``rows_threshold``. With ``frame`` (call in frame order) the rows of the stream's previous frame
+        are followed into this one when ``rows.track`` is on and this mask confirms them
+        (``edge.rows.track``); else, and at least every ``track_redetect_every`` frames, the full search
+        runs. ``rows_source`` says which did."""
+        c = self.cfg.rows
+        found, last, self._followed = None, self._followed, None
+        if not c.track or frame is None:
+            self.track_miss = "off"
+        elif last is None:
+            self.track_miss = "first"
+        elif (frame.seq != last.seq + 1 or last.shape != work_mask.shape[:2]
+              or not 0 <= frame.stamp_ns - last.stamp_ns <= c.track_max_gap_s * 1e9):
+            self.track_miss = "gap"
+        elif last.run + 1 >= c.track_redetect_every:
+            self.track_miss = "redetect"
+        else:
+            found, self.track_miss = follow_rows(work_mask, last.rows, c, self.rows_threshold, self.threshold)
+        self.rows_source = "search" if found is None else "track"
+        if found is None:
+            found = extract_rows(work_mask, c, threshold=self.rows_threshold)
+            need = c.min_strong_support
+            if need > 0:  # evidence: the mask must reach the model threshold itself along the row
+                found = [r for r in found if strong_support(work_mask, r.points, self.threshold) >= need]
+        if c.track and frame is not None and found:
+            run = 0 if self.rows_source == "search" else last.run + 1
+            self._followed = _Followed(found, frame.seq, frame.stamp_ns, work_mask.shape[:2], run)
         # to the frame's px, rows on the mask's borders still on the frame's (edge.rows.frame)
         return [to_frame(r, work_mask.shape[:2], frame_wh) for r in found]
 
@@ -214,9 +252,10 @@ class Pipeline:
         h, w = frame.bgr.shape[:2]  # checked in front()
         t3 = time.perf_counter()
         sx, sy = w / mask.shape[1], h / mask.shape[0]
-        rows = self.rows(mask, (w, h))  # always run: it also checks the model's mask (MaskError)
+        rows = self.rows(mask, (w, h), frame)  # always run: it also checks the model's mask (MaskError)
+        source = self.rows_source
         if quality.verdict == "no_rows":  # a frame unfit to look at shows no rows, whatever the mask
-            rows = []
+            rows, self._followed = [], None
         t4 = time.perf_counter()
         ends = self.row_ends(mask, rows, frame, front.scaled)
         t4b = time.perf_counter()
@@ -228,4 +267,4 @@ class Pipeline:
         timings["steering"] = (t5 - t4b) * 1e3
         timings["total"] = (t5 - start) * 1e3
         return Result(frame=frame, mask=mask, mask_scale=(sx, sy), rows=rows, steering=steer,
-                      timings_ms=timings, threshold=self.threshold, quality=quality)
+                      timings_ms=timings, threshold=self.threshold, quality=quality, rows_source=source)

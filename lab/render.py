@@ -982,10 +982,9 @@ def row_mask(truth: FrameTruth, thickness_px: int | None = None) -> np.ndarray:
 # fixtures: edge-fixtures
 # ---------------------------------------------------------------------------------------------
 
-def _fixture_plan(frames: int, seed: int) -> list[tuple[str, FieldParams, Pose]]:
-    """A short drive of ``frames`` poses over a few fields: (segment name, field, pose)."""
-    rng = np.random.default_rng([seed, 3])
-    segs: list[tuple[str, FieldParams, float]] = [
+def _fixture_segments() -> list[tuple[str, FieldParams, float]]:
+    """The key-frame drive's fields: (segment name, field, share of the frames)."""
+    return [
         ("straight", FieldParams(), 0.3),
         ("weeds_shadows", FieldParams(weeds_per_m2=6.0, shadows=2, robot_shadow=True, gap_prob=0.15,
                                       plant_scale=1.25, sun_azimuth_deg=200.0, sun_elevation_deg=25.0), 0.2),
@@ -996,6 +995,12 @@ def _fixture_plan(frames: int, seed: int) -> list[tuple[str, FieldParams, Pose]]
         ("lettuce", FieldParams(crop="lettuce", row_spacing_m=0.45, plant_pitch_m=0.3, plant_scale=0.8), 0.05),
         ("maize", FieldParams(crop="maize", row_spacing_m=0.75, plant_pitch_m=0.15, plant_scale=0.6), 0.05),
     ]
+
+
+def _fixture_plan(frames: int, seed: int) -> list[tuple[str, FieldParams, Pose]]:
+    """A short drive of ``frames`` poses over a few fields: (segment name, field, pose)."""
+    rng = np.random.default_rng([seed, 3])
+    segs = _fixture_segments()
     counts = np.floor(np.array([w for *_, w in segs]) * frames).astype(int)
     counts[0] += frames - counts.sum()
     plan = []
@@ -1011,6 +1016,32 @@ def _fixture_plan(frames: int, seed: int) -> list[tuple[str, FieldParams, Pose]]
     return plan
 
 
+#: ``edge-fixtures --stream``: the fields of the camera-rate drive (a subset of the key-frame drive's)
+STREAM_SEGMENTS = ("straight", "weeds_shadows", "curved_left", "young_sparse")
+
+
+def _stream_plan(frames: int, seed: int, fps: float, speed_m_s: float) -> list[tuple[str, FieldParams, Pose]]:
+    """A drive at camera rate: ``frames`` poses split evenly over ``STREAM_SEGMENTS``, consecutive
+    poses ``speed_m_s / fps`` m apart while the robot steers as a row follower does (heading error
+    +-3 deg over 4 s, lateral offset +-3 cm over 5 s): what a camera on a moving robot sees, frame
+    after frame (the key-frame drive jumps 0.35 m and up to 3.4 deg between frames)."""
+    rng = np.random.default_rng([seed, 4])
+    fields = {name: params for name, params, _ in _fixture_segments()}
+    per = max(1, frames // len(STREAM_SEGMENTS))
+    plan = []
+    for j, name in enumerate(STREAM_SEGMENTS):
+        n = per + (frames - per * len(STREAM_SEGMENTS) if j == 0 else 0)
+        params = fields[name]
+        phase = rng.uniform(0, 2 * np.pi, 2)
+        for i in range(n):
+            t = i / fps
+            s = 1.5 + speed_m_s * t
+            heading_err = math.radians(3.0) * math.sin(2 * math.pi * t / 4.0 + phase[0])
+            lateral = 0.03 * params.row_spacing_m / 0.5 * math.sin(2 * math.pi * t / 5.0 + phase[1])
+            plan.append((name, params, _pose_on_field(params, s, lateral, heading_err)))
+    return plan
+
+
 def _pose_on_field(params: FieldParams, s: float, lateral_m: float, heading_err: float) -> Pose:
     """Robot pose at arc length s along row 0 with the row ``lateral_m`` to its left, heading error ``heading_err``."""
     f = Field(params)
@@ -1019,8 +1050,12 @@ def _pose_on_field(params: FieldParams, s: float, lateral_m: float, heading_err:
 
 
 def generate_fixtures(out: Path, frames: int = 40, seed: int = 0, width: int = 1280, height: int = 720,
-                      quality: int = 75, mount: CameraMount | None = None) -> dict:
-    """Render the fixture drive into ``out``/frames/*.jpg and ``out``/ground_truth.json; returns the JSON."""
+                      quality: int = 75, mount: CameraMount | None = None, stream_fps: float | None = None,
+                      speed_m_s: float = 1.0) -> dict:
+    """Render the fixture drive into ``out``/frames/*.jpg and ``out``/ground_truth.json; returns the JSON.
+
+    ``stream_fps``: the camera-rate drive (``_stream_plan``: frames ``speed_m_s / stream_fps`` m
+    apart) instead of the key-frame one."""
     mount = mount or CRDLD_MOUNT
     intr = d435i_intrinsics(width, height)
     out = Path(out)
@@ -1031,7 +1066,7 @@ def generate_fixtures(out: Path, frames: int = 40, seed: int = 0, width: int = 1
         raise RenderError(f"{fdir}: cannot create the output folder: {e}") from None
     for old in fdir.glob("*.jpg"):
         old.unlink()
-    plan = _fixture_plan(frames, seed)
+    plan = _fixture_plan(frames, seed) if stream_fps is None else _stream_plan(frames, seed, stream_fps, speed_m_s)
     renderers: dict[str, FieldRenderer] = {}
     entries = []
     times = []
@@ -1051,7 +1086,8 @@ def generate_fixtures(out: Path, frames: int = 40, seed: int = 0, width: int = 1
         "format": "croprow-fixtures/1",
         "generator": (f"edge-fixtures --out {out} --frames {frames} --seed {seed}"
                       + ("" if (width, height) == (1280, 720) else f" --width {width} --height {height}")
-                      + ("" if quality == 75 else f" --quality {quality}")),
+                      + ("" if quality == 75 else f" --quality {quality}")
+                      + ("" if stream_fps is None else f" --stream --fps {stream_fps:g} --speed {speed_m_s:g}")),
         "seed": seed,
         "image_size": [width, height],
         "intrinsics": {"width": intr.width, "height": intr.height, "fx": intr.fx, "fy": intr.fy,
@@ -1067,6 +1103,8 @@ def generate_fixtures(out: Path, frames: int = 40, seed: int = 0, width: int = 1
         "render_ms_mean": round(float(np.mean(times)), 1),
         "frames": entries,
     }
+    if stream_fps is not None:  # the key-frame drive's JSON stays as it was
+        gt["stream"] = {"fps": stream_fps, "speed_m_s": speed_m_s, "step_m": speed_m_s / stream_fps}
     (out / "ground_truth.json").write_text(json.dumps(gt, indent=1))
     return gt
 
@@ -1079,12 +1117,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--width", type=int, default=1280)
     ap.add_argument("--height", type=int, default=720)
     ap.add_argument("--quality", type=int, default=75, help="JPEG quality")
+    ap.add_argument("--stream", action="store_true",
+                    help="a drive at camera rate (frames --speed / --fps m apart) instead of key frames 0.35 m apart")
+    ap.add_argument("--fps", type=float, default=15.0, help="--stream: camera frame rate, Hz")
+    ap.add_argument("--speed", type=float, default=1.0, help="--stream: forward speed, m/s")
     args = ap.parse_args(argv)
     if args.frames <= 0:
         print("edge-fixtures: --frames must be positive", file=sys.stderr)
         return 2
+    if args.stream and not (0 < args.fps <= 120 and 0 < args.speed <= 5):
+        print("edge-fixtures: --fps must be in (0, 120] and --speed in (0, 5] m/s", file=sys.stderr)
+        return 2
     try:
-        gt = generate_fixtures(args.out, args.frames, args.seed, args.width, args.height, args.quality)
+        gt = generate_fixtures(args.out, args.frames, args.seed, args.width, args.height, args.quality,
+                               stream_fps=args.fps if args.stream else None, speed_m_s=args.speed)
     except (RenderError, ValidationError) as e:
         print(f"edge-fixtures: {e}", file=sys.stderr)
         return 2

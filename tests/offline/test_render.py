@@ -242,3 +242,33 @@ def test_committed_fixtures_are_consistent():
     for seg in segs:
         hd = [e["heading_deg"] for e in gt["frames"] if e["segment"] == seg]
         assert all(abs(a - b) < 6 for a, b in zip(hd[:-1], hd[1:], strict=True)), seg
+
+
+def test_committed_stream_fixtures_are_a_camera_rate_drive():
+    """fixtures/stream (``edge-fixtures --stream``): consecutive frames speed / fps apart, small steering."""
+    root = FIXTURES / "stream"
+    path = root / "ground_truth.json"
+    if not path.is_file():
+        pytest.fail(f"{path} missing: run `edge-fixtures --out fixtures/stream --frames 48 --stream` (fixtures/README.md)")
+    gt = json.loads(path.read_text())
+    _check_fixtures(root, gt)
+    st = gt["stream"]
+    assert st["step_m"] == pytest.approx(st["speed_m_s"] / st["fps"])
+    segs = [e["segment"] for e in gt["frames"]]
+    for seg in dict.fromkeys(segs):
+        fr = [e for e in gt["frames"] if e["segment"] == seg]
+        assert len(fr) >= 8, seg
+        for a, b in zip(fr[:-1], fr[1:], strict=True):
+            d = math.hypot(b["pose"]["x"] - a["pose"]["x"], b["pose"]["y"] - a["pose"]["y"])
+            assert d == pytest.approx(st["step_m"], rel=0.05), seg
+            assert abs(b["heading_deg"] - a["heading_deg"]) < 1.0, seg
+
+
+def test_stream_generator_is_deterministic(tmp_path):
+    args = ["--frames", "8", "--seed", "2", "--width", "320", "--height", "180", "--stream", "--fps", "30"]
+    assert main(["--out", str(tmp_path / "a"), *args]) == 0
+    assert main(["--out", str(tmp_path / "b"), *args]) == 0
+    ga, gb = (json.loads((tmp_path / n / "ground_truth.json").read_text()) for n in "ab")
+    assert json.dumps(ga["frames"]) == json.dumps(gb["frames"]) and ga["stream"]["fps"] == 30
+    assert "--stream --fps 30" in ga["generator"]
+    assert main(["--out", str(tmp_path / "c"), "--stream", "--fps", "0"]) == 2

@@ -7,7 +7,8 @@ import importlib
 
 import pytest
 
-MODULES = ["edge.evidence", "edge.messages", "edge.process", "edge.rows.extract", "edge.rows.threshold", "edge.rows.clustering"]
+MODULES = ["edge.evidence", "edge.messages", "edge.process", "edge.rows.extract", "edge.rows.threshold", "edge.rows.clustering",
+           "edge.rows.track"]
 
 
 @pytest.mark.parametrize("name", MODULES)
