@@ -212,6 +212,7 @@ def simulate(params: FieldParams, cfg: Config, sim: SimSettings, pipeline=None,
     spacing = params.row_spacing_m
     render_ms: list[float] = []
     seq = 0
+    followed = 0  # frames whose rows followed the last frame's (rows.track)
     max_frames = int((sim.distance_m + HEADLAND_RUN_M) / sim.speed_m_s * sim.fps * 2 + 100)
 
     def advance(pose: Pose, duration: float, v: float, w: float) -> tuple[Pose, float]:
@@ -255,6 +256,7 @@ def simulate(params: FieldParams, cfg: Config, sim: SimSettings, pipeline=None,
         else:
             res = pipeline.process(frame, age_s)
             est, measured = res.steering, float(res.timings_ms["total"])
+            followed += res.rows_source == "track"
         latency = measured if sim.latency_ms is None else sim.latency_ms
         steps.append(Step(t=t, s_m=s_now - s_start, x=pose.x, y=pose.y, yaw=pose.yaw, cross_track_m=xte,
                           heading_err_deg=math.degrees(herr), status=est.status, yaw_rate=est.yaw_rate,
@@ -317,6 +319,7 @@ def simulate(params: FieldParams, cfg: Config, sim: SimSettings, pipeline=None,
         "no_rows_frames": status_counts.get("no_rows", 0),
         "no_rows_at_m": [round(s.s_m, 3) for s in steps if s.status == "no_rows"],
         "status_counts": status_counts,
+        "rows_followed_share": None if sim.oracle else followed / max(1, len(steps)),
         "field": params.model_dump(mode="json"),
         "mount": sim.mount.model_dump(mode="json"),
         "intrinsics": {"width": intr.width, "height": intr.height, "fx": intr.fx, "fy": intr.fy, "cx": intr.cx, "cy": intr.cy},
