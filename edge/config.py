@@ -167,7 +167,7 @@ class RowsConfig(_Strict):
     min_strong_support: float = Field(0.1, ge=0, le=1, description="evidence: a row needs the mask at or above the model threshold itself (not only its threshold_share) along this share of its visible length (0 = off)")
     track: bool = Field(True, description="follow the previous frame's rows into the next frame of the same stream (edge.rows.track) and run the full search only when this frame's mask does not confirm every one of them, or every track_redetect_every frames (off = the full search on every frame)")
     track_redetect_every: int = Field(4, ge=1, le=30, description="track: the full search runs at least on every this-many-th frame (it finds rows coming into view; 1 = every frame)")
-    track_max_gap_s: float = Field(0.25, gt=0, le=2, description="track: frames further apart than this (camera stamps), or not consecutive, start with the full search, s")
+    track_max_gap_s: float = Field(0.25, gt=0, le=2, description="track: a frame further than this after the last one (camera stamps), or not a later frame of the stream, starts with the full search, s (frames the loop dropped in between do not matter)")
     track_max_rows: int = Field(16, ge=1, description="track: more rows than this are not followed")
     track_step_px: float = Field(2.0, ge=1, le=8, description="track: rows are sampled every this many working px of height")
     track_search_frac: float = Field(0.08, gt=0, le=0.5, description="track: a row is looked for this share of the height either side of where it was (and at most half-way to its neighbour)")

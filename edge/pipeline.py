@@ -105,7 +105,7 @@ class Pipeline:
         self._followed: _Followed | None = None
         self.rows_source = "search"  # how the last ``rows`` call found its rows
         self.track_miss = "first"  # ... and why it did not follow the last frame's rows: off, first (none),
-        # gap (not the next frame of the stream), redetect, or follow_rows' reason
+        # gap (not a later frame of the stream, or too long after it), redetect, or follow_rows' reason
 
     @property
     def rows_threshold(self) -> float:
@@ -182,7 +182,7 @@ class Pipeline:
             self.track_miss = "off"
         elif last is None:
             self.track_miss = "first"
-        elif (frame.seq != last.seq + 1 or last.shape != work_mask.shape[:2]
+        elif (frame.seq <= last.seq or last.shape != work_mask.shape[:2]
               or not 0 <= frame.stamp_ns - last.stamp_ns <= c.track_max_gap_s * 1e9):
             self.track_miss = "gap"
         elif last.run + 1 >= c.track_redetect_every:

@@ -134,15 +134,19 @@ def test_the_pipeline_follows_consecutive_frames_and_searches_every_nth(pipe_cfg
     assert pipe.track_miss == "followed"
 
 
-def test_the_pipeline_searches_after_a_gap_a_skipped_frame_or_without_a_stream(pipe_cfg):
+def test_the_pipeline_searches_after_a_gap_or_without_a_stream(pipe_cfg):
     pipe = Pipeline(pipe_cfg)
     pipe.rows(fan(), (1280, 720), _frame(0, 0.0))
-    pipe.rows(fan(), (1280, 720), _frame(2, 1 / 15))  # a frame was dropped
-    assert (pipe.rows_source, pipe.track_miss) == ("search", "gap")
-    pipe.rows(fan(), (1280, 720), _frame(3, 1.0))  # the next one, a second later
-    assert (pipe.rows_source, pipe.track_miss) == ("search", "gap")
-    pipe.rows(fan(), (1280, 720), _frame(4, 1.0 + 1 / 30))
+    pipe.rows(fan(), (1280, 720), _frame(2, 1 / 15))  # the loop dropped a frame: still the same stream
     assert pipe.rows_source == "track"
+    pipe.rows(fan(), (1280, 720), _frame(3, 1.0))  # the next one, but a second later
+    assert (pipe.rows_source, pipe.track_miss) == ("search", "gap")
+    pipe.rows(fan(), (1280, 720), _frame(3, 1.0 + 1 / 30))  # not a later frame (a second source)
+    assert (pipe.rows_source, pipe.track_miss) == ("search", "gap")
+    pipe.rows(fan(), (1280, 720), _frame(4, 1.0 + 1 / 15))
+    assert pipe.rows_source == "track"
+    pipe.rows(fan(), (1280, 720), _frame(5, 1.0))  # the clock went back
+    assert (pipe.rows_source, pipe.track_miss) == ("search", "gap")
     pipe.rows(fan(), (1280, 720))  # no frame: a single image (edge-detect, edge-eval)
     assert (pipe.rows_source, pipe.track_miss) == ("search", "off")
     off = Pipeline(Config.model_validate({"model": {"threads": 1}, "rows": {"track": False}}))
