@@ -211,7 +211,8 @@ def _bench_publisher(cfg, listen: str = "tcp/127.0.0.1:0"):
         sj = st.model_dump_json().encode()
         pub.publish_steering(sj)
         rm = rows_message(result.rows, (w, h), robot=cfg.daemon.robot, sequence=seq[0], frame=fr,
-                          publish_stamp_ns=now, target_x_bottom_px=result.steering.target_x_bottom)
+                          publish_stamp_ns=now, target_x_bottom_px=result.steering.target_x_bottom,
+                          source=result.rows_source)
         rj = rm.model_dump_json().encode()
         pub.publish_rows(rj)
         cmd = twist_stamped_cdr(fr.stamp_ns, cfg.daemon.cmd_frame_id, st.linear_speed, st.yaw_rate)

@@ -361,7 +361,8 @@ class Daemon:
             w, h = frame.bgr.shape[1], frame.bgr.shape[0]
             rows = rows_message(result.rows, (w, h), robot=self.robot, sequence=seq, frame=frame,
                                 publish_stamp_ns=now_ns,
-                                target_x_bottom_px=getattr(est, "target_x_bottom", None))
+                                target_x_bottom_px=getattr(est, "target_x_bottom", None),
+                                source=result.rows_source)
             rows_json = rows.model_dump_json().encode()
             self.publisher.publish_rows(rows_json)
         if self.cfg.zenoh.publish_cmd_vel:

@@ -147,6 +147,9 @@ class RowsMsg(_Msg):
     image_height: int = Field(gt=0, description="H, px")
     rows: list[RowMsg]
     target_x_bottom: float | None = Field(None, description="x/W of the tracked target at the bottom")
+    source: Literal["search", "track"] = Field(
+        "search", description="how the rows were found: the full search, or the last frame's rows followed "
+        "into this frame and confirmed by its mask (rows.track)")
 
 
 class Percentiles(_Msg):
@@ -250,7 +253,8 @@ def _row_end_fields(est: SteeringEstimate, side: str) -> dict[str, Any]:
 
 
 def rows_message(rows: list[Row], image_size: tuple[int, int], *, robot: str, sequence: int, frame: Frame,
-                 publish_stamp_ns: int, target_x_bottom_px: float | None = None) -> RowsMsg:
+                 publish_stamp_ns: int, target_x_bottom_px: float | None = None,
+                 source: Literal["search", "track"] = "search") -> RowsMsg:
     """Rows in frame px -> a RowsMsg in normalised image coordinates (x/W, y/H)."""
     w, h = int(image_size[0]), int(image_size[1])
     out = []
@@ -265,7 +269,7 @@ def rows_message(rows: list[Row], image_size: tuple[int, int], *, robot: str, se
     tx = _finite(target_x_bottom_px)
     return RowsMsg(robot=robot, sequence=sequence, frame_seq=frame.seq, capture_stamp_ns=int(frame.stamp_ns),
                    publish_stamp_ns=int(publish_stamp_ns), image_width=w, image_height=h, rows=out,
-                   target_x_bottom=None if tx is None else tx / w)
+                   target_x_bottom=None if tx is None else tx / w, source=source)
 
 
 # -- ROS 2 geometry_msgs/msg/TwistStamped (CDR, little endian) --------------------------------

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -55,7 +56,7 @@ class Result:
     timings_ms: dict[str, float] = field(default_factory=dict)
     threshold: float = 0.5
     quality: Quality | None = None
-    rows_source: str = "search"  # "search": the full row search; "track": the last frame's rows followed
+    rows_source: Literal["search", "track"] = "search"  # the full row search, or the last frame's rows followed
 
     def mask_at_frame(self) -> np.ndarray:
         """(H, W) float32 probabilities at the frame's own resolution."""
@@ -103,7 +104,7 @@ class Pipeline:
         self.steering = SteeringEstimator(self.cfg.steering)
         self._plans: dict[tuple[int, int], TilePlan] = {}
         self._followed: _Followed | None = None
-        self.rows_source = "search"  # how the last ``rows`` call found its rows
+        self.rows_source: Literal["search", "track"] = "search"  # how the last ``rows`` call found its rows
         self.track_miss = "first"  # ... and why it did not follow the last frame's rows: off, first (none),
         # gap (not a later frame of the stream, or too long after it), redetect, or follow_rows' reason
 
