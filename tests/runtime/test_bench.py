@@ -71,6 +71,10 @@ def test_report_schema(tmp_path, model, replay):
     assert r["model"]["name"] == "exg" and len(r["model"]["sha256"]) >= 8
     assert r["machine"]["onnxruntime"] == ort.__version__
     assert r["steering_status"] == {"tracking": 8} and r["rows_per_frame_mean"] == 3
+    # the same three rows in every frame: followed between the full searches (rows.track, every 4th)
+    assert r["rows_followed_share"] == pytest.approx(0.75)
+    assert set(r["rows_by_source"]) == {"search", "track"} and r["rows_by_source"]["track"]["p50_ms"] > 0
+    assert "followed the last frame's rows" in p.stdout
     assert r["budget_violations"] == []
     assert "end_to_end" in p.stdout and "infer" in p.stdout          # the human table
 
