@@ -802,7 +802,8 @@ class FieldRenderer:
         pts = np.stack([u.reshape(-1, 2, m), v.reshape(-1, 2, m)], axis=-1)
         ok = np.isfinite(pts).all(axis=(1, 2, 3)) & (d.reshape(-1, 2, m) > 0.02).all(axis=(1, 2))
         w = self.intr.width
-        pts = (np.clip(pts, -4 * w, 4 * w) * 8).astype(np.int32)
+        # leaves behind the camera project to inf / NaN: zeroed before the cast (they are not drawn, ``ok``)
+        pts = (np.clip(np.nan_to_num(pts, nan=0.0, posinf=0.0, neginf=0.0), -4 * w, 4 * w) * 8).astype(np.int32)
         polys = [pts[i, hh] for i in np.nonzero(ok)[0] for hh in (0, 1)]
         for q in polys:
             cv2.fillPoly(shadow, [q], 1.0, cv2.LINE_AA, 3)
