@@ -108,6 +108,12 @@ class Pipeline:
         self.track_miss = "first"  # ... and why it did not follow the last frame's rows: off, first (none),
         # gap (not a later frame of the stream, or too long after it), redetect, or follow_rows' reason
 
+    def reset(self) -> None:
+        """Forget the stream: the steering state and the last frame's rows (the next frame is searched
+        afresh). For callers that feed unrelated images through one pipeline (``edge-eval``)."""
+        self.steering.reset()
+        self._followed = None
+
     @property
     def rows_threshold(self) -> float:
         """The probability above which rows are found: ``rows.threshold_share`` x the mask threshold."""

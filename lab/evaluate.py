@@ -174,7 +174,7 @@ class Evaluator:
             frame_img = cv2.resize(bgr, (round(s * aspect), s), interpolation=cv2.INTER_LINEAR)
         fh, fw = frame_img.shape[:2]
         for mode, pipe in self.pipelines.items():
-            pipe.steering.reset()
+            pipe.reset()  # each image on its own: no steering state, no rows followed from the last image
             res = pipe.process(Frame(seq=0, stamp_ns=0, bgr=frame_img, depth=None, intrinsics=None, name="eval"))
             prob = cv2.resize(res.mask, (s, s), interpolation=cv2.INTER_LINEAR)
             out[f"unet-{mode}"] = (prob, _scale_rows(res.rows, s / fw, s / fh), pipe.threshold)

@@ -178,3 +178,12 @@ def test_followed_rows_are_the_frames_rows_in_frame_px(pipe_cfg):
         near = g.points[0]  # the near end on the frame's bottom or side border, as the search's
         assert near[1] == pytest.approx(719.0) or near[0] in (0.0, 1279.0)
         assert np.allclose(near, r.points[0], atol=3.0)
+
+
+def test_reset_forgets_the_stream(pipe_cfg):
+    """``Pipeline.reset`` (edge-eval calls it before every image): the next frame is searched afresh."""
+    pipe = Pipeline(pipe_cfg)
+    pipe.rows(fan(), (1280, 720), _frame(0, 0.0))
+    pipe.reset()
+    pipe.rows(fan(), (1280, 720), _frame(1, 1 / 30))
+    assert (pipe.rows_source, pipe.track_miss) == ("search", "first")
