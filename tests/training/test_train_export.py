@@ -219,12 +219,12 @@ def test_strip_pooling_starts_as_the_identity_sees_whole_columns_and_exports(tmp
     with pytest.raises(ValueError, match="fewer context or strip"):
         init_state(b.state_dict(), new, old)
 
-    def reach(net: UNet) -> float:  # a change at (row 2, col 32) seen at (row 60, col 32): 58 px down
+    def reach(net: UNet) -> float:  # a change at (row 2, col 32) seen in rows 48-63: 46 px down and more
         z = torch.zeros(1, 3, 64, 64)
         z2 = z.clone()
         z2[0, :, 2, 32] = 10.0
-        with torch.no_grad():
-            return float((net(z2) - net(z))[0, 0, 60, 32].abs())
+        with torch.no_grad():  # the band, not one pixel: a ReLU of the random net may zero any single one
+            return float((net(z2) - net(z))[0, 0, 48:, :].abs().max())
 
     c = _random_net(new)
     assert reach(_random_net(old)) == 0.0 and reach(c) > 0.0
