@@ -4,10 +4,11 @@ Consecutive frames of one camera stream see the same rows a few pixels apart. ``
 looks for each of the previous frame's rows in a window around where it was, refits it to the
 mask there, and accepts the result only when this frame's mask confirms every row on its own:
 each row still has mask support and strong support (``min_strong_support``) along its length,
-moved less than a share of the row spacing, no two rows cross, and no mask lies away from every
-row (a row coming into view, a different field, heavy weeds). Anything else returns None and the
-caller runs the full search (``edge.rows.extract_rows``). The previous rows only say where to
-look; every row returned is measured on this frame's mask.
+moved less than a share of the row spacing, no two rows cross, and no mask between the outermost
+rows lies away from every row (a row the set skips, a different field, heavy weeds). Anything else
+returns None and the caller runs the full search (``edge.rows.extract_rows``); a row coming into
+view beside the outer ones waits for the caller's next full search (``rows.track_redetect_every``).
+The previous rows only say where to look; every row returned is measured on this frame's mask.
 
 Everything here is in working-mask px: x right, y down, origin top-left, pixel centres at integers.
 """
