@@ -81,6 +81,8 @@ def test_daemon_process_publishes_to_a_subscriber_process(assets: dict[str, Path
             assert all(0 <= x <= 1 and 0 <= y <= 1 for x, y in row.points)
             assert row.points[0][1] > row.points[-1][1]  # near (bottom) -> far (top)
         assert [round(x.x_bottom, 1) for x in sorted(r.rows, key=lambda q: q.x_bottom)] == [0.2, 0.5, 0.8]
+        # the same three rows frame after frame: followed between full searches (rows.track)
+        assert {x.source for x in rows} == {"search", "track"}, [x.source for x in rows]
 
         # the TwistStamped decodes with rosbags and carries the same command as the steering message
         from rosbags.typesys import Stores, get_typestore
