@@ -58,6 +58,10 @@ working height (``RowsConfig.work_height``) and is scaled back:
    holding more than ``vp_max_curved_share`` of the support; a lone curved fragment among straight
    rows is clutter and is replaced) and top-down views (nearly parallel rows) keep step 7's rows.
 
+Between frames of one stream the pipeline first tries ``edge.rows.track.follow_rows``: the last frame's
+rows refitted near where they were, used only when this frame's mask confirms every one
+(``rows.track``); steps 1-8 run otherwise, and at least every ``track_redetect_every`` frames.
+
 Coordinates: image pixels, x right, y down, origin top-left, pixel centres at integers.
 Angles are degrees from vertical, POSITIVE when the row's far (top) end lies to the RIGHT of its near
 (bottom) end.  All thresholds are fractions of the image size (or angles); none is tuned per image.
