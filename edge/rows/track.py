@@ -92,8 +92,7 @@ def follow_rows(mask: np.ndarray, previous: Sequence[Row], cfg: RowsConfig, thre
     # pass 1: the mask's centre in a wide window (at most half-way to a neighbour); pass 2: in a
     # narrow one around the pass-1 fit (weeds and the flank of a neighbour drop out)
     reach = max(2, int(round(cfg.track_search_frac * hw)))
-    gap_l = np.vstack([np.full((1, S), np.inf), np.diff(xp, axis=0)])
-    gap_r = np.vstack([np.diff(xp, axis=0), np.full((1, S), np.inf)])
+    gap_l, gap_r = _gaps(xp)
     lo, hi = np.maximum(-reach, -0.5 * gap_l), np.minimum(reach, 0.5 * gap_r)
     q = slice(None, None, 2)  # pass 1 on every other sampled image row: a first fit needs no more
     c1, w1 = _centres(mask, yi[q], xp[:, q], lo[:, q], hi[:, q], alive[:, q], threshold, reach)
@@ -103,15 +102,17 @@ def follow_rows(mask: np.ndarray, previous: Sequence[Row], cfg: RowsConfig, thre
         return None, "fit"
     Xf = _eval(fit, u)
     narrow = max(2, int(round(cfg.fit_tol_frac * hw * 0.5)))
-    lo2 = np.maximum(np.maximum(-narrow, lo + xp - Xf), -0.5 * np.vstack([np.full((1, S), np.inf), np.diff(Xf, axis=0)]))
-    hi2 = np.minimum(np.minimum(narrow, hi + xp - Xf), 0.5 * np.vstack([np.diff(Xf, axis=0), np.full((1, S), np.inf)]))
-    inside = (Xf >= -0.5) & (Xf <= ww - 0.5) & (ys[None, :] >= y_top[:, None] - 0.5 * step)
+    gap_l, gap_r = _gaps(Xf)
+    lo2 = np.maximum(np.maximum(-narrow, lo + xp - Xf), -0.5 * gap_l)
+    hi2 = np.minimum(np.minimum(narrow, hi + xp - Xf), 0.5 * gap_r)
+    shown = ys[None, :] >= y_top[:, None] - 0.5 * step  # not above where each row ended
+    inside = (Xf >= -0.5) & (Xf <= ww - 0.5) & shown
     c2, w2 = _centres(mask, yi, Xf, lo2, hi2, inside, threshold, narrow)
     fit = _fit(u, c2, w2, curved)
     if fit is None:
         return None, "fit"
     Xf = _eval(fit, u)
-    inside = (Xf >= -0.5) & (Xf <= ww - 0.5) & (ys[None, :] >= y_top[:, None] - 0.5 * step)
+    inside = (Xf >= -0.5) & (Xf <= ww - 0.5) & shown
 
     # the evidence on this frame: cover (mask within 1-2 px) and strong support along each row
     xr = np.clip(np.rint(Xf).astype(np.int64), 0, ww - 1)
@@ -134,18 +135,16 @@ def follow_rows(mask: np.ndarray, previous: Sequence[Row], cfg: RowsConfig, thre
             or np.any(strong.sum(axis=1) / n_vis < cfg.min_strong_support)):
         return None, "support"
     # moved less than a share of the local row spacing (of the height, for one row) where it is seen
-    if R > 1:
-        gaps = np.diff(Xf, axis=0)
-        local = np.minimum(np.vstack([gaps[:1], gaps]), np.vstack([gaps, gaps[-1:]]))
-    else:
-        local = np.full_like(Xf, float(hw))
+    gap_l, gap_r = _gaps(Xf)
+    local = np.minimum(gap_l, gap_r)  # to the nearer neighbour; a lone row: the height
+    local[np.isinf(local)] = float(hw)
     moved = np.where(inside, np.abs(Xf - xp) / np.maximum(local, 1.0), 0.0).sum(axis=1) / n_vis
     if np.any(moved > cfg.track_max_shift_frac):
         return None, "moved"
     low = ys >= cfg.no_cross_top_frac * (hw - 1)
     if R > 1 and np.any(np.diff(np.where(inside, Xf, np.nan)[:, low], axis=0) <= 1.0):
         return None, "crossing"  # two rows meet or cross below the vanishing-point zone
-    if _untracked_share(mask, yi, Xf, inside, threshold, cfg, hw) > cfg.track_max_untracked:
+    if _untracked_share(mask, yi, Xf, inside, local, threshold, cfg, hw) > cfg.track_max_untracked:
         return None, "untracked"
     return _rows_out(fit, ys, Xf, inside, y_top, support, covered_px, hw, ww), "followed"
 
@@ -215,7 +214,14 @@ def _eval(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
     return coef[:, :1] + coef[:, 1:2] * u[None, :] + coef[:, 2:3] * (u * u)[None, :]
 
 
-def _untracked_share(mask: np.ndarray, yi: np.ndarray, Xf: np.ndarray, inside: np.ndarray,
+def _gaps(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R, S) px from each row to its left and to its right neighbour at each sample (inf where none)."""
+    d = np.diff(x, axis=0)
+    edge = np.full((1, x.shape[1]), np.inf)
+    return np.vstack([edge, d]), np.vstack([d, edge])
+
+
+def _untracked_share(mask: np.ndarray, yi: np.ndarray, Xf: np.ndarray, inside: np.ndarray, local: np.ndarray,
                      threshold: float, cfg: RowsConfig, hw: int) -> float:
     """Share of the sampled image rows (every 4th) where the mask is above ``threshold`` in at least two
     px between the outermost rows and farther than ``track_band_frac`` of the local spacing (at most
@@ -223,13 +229,7 @@ def _untracked_share(mask: np.ndarray, yi: np.ndarray, Xf: np.ndarray, inside: n
     sel = slice(None, None, 4)
     m = mask[yi[sel]] >= threshold  # (S', w)
     x = Xf[:, sel]
-    R = x.shape[0]
-    if R > 1:
-        gaps = np.diff(x, axis=0)
-        half = np.minimum(np.vstack([gaps[:1], gaps]), np.vstack([gaps, gaps[-1:]]))
-    else:
-        half = np.full_like(x, np.inf)
-    half = np.minimum(cfg.track_band_frac * half, cfg.refine_tol_frac * hw)
+    half = np.minimum(cfg.track_band_frac * local[:, sel], cfg.refine_tol_frac * hw)
     # every row's band [x - half, x + half] on each sampled image row, as +1 / -1 marks summed up
     S2, W = m.shape
     lo = np.clip(np.ceil(x - half), 0, W).astype(np.intp)
