@@ -587,7 +587,7 @@ def _proc_stats(pid: int) -> tuple[float, int, int]:
 
 @pytest.mark.slow
 def test_soak_replay_subscriber_and_health_queries_keep_resources_flat(tmp_path: Path, assets: dict[str, Path]):
-    """CROPROW_SOAK_S seconds (default 60; the 10-minute figure in the README is 600) of a looping
+    """CROPROW_SOAK_S seconds (default 60; the 10-minute row of docs/safety.md is 600) of a looping
     replay with a subscriber and 5 health queries a second: RSS, open fds and threads flat."""
     seconds = float(os.environ.get("CROPROW_SOAK_S", "60"))
     frames = write_frames(tmp_path / "frames", n=16)
