@@ -33,7 +33,7 @@ def test_loss_falls_on_a_fixed_batch(data: Path, loss: str) -> None:
     y = torch.from_numpy(labs[:, None].astype(np.float32))
     net = UNet(SPECS["tiny"])
     opt = torch.optim.Adam(net.parameters(), lr=5e-3)
-    first = float(train.loss_fn(net(x), y, loss, 3.0))
+    first = float(train.loss_fn(net(x), y, loss, 3.0).detach())
     for _ in range(25):
         lo = train.loss_fn(net(x), y, loss, 3.0)
         opt.zero_grad()
