@@ -39,7 +39,7 @@ def test_loss_falls_on_a_fixed_batch(data: Path, loss: str) -> None:
         opt.zero_grad()
         lo.backward()
         opt.step()
-    assert float(train.loss_fn(net(x), y, loss, 3.0)) < 0.8 * first
+    assert float(train.loss_fn(net(x), y, loss, 3.0).detach()) < 0.8 * first
 
 
 def test_train_resume_export_and_quantise(data: Path, tmp_path: Path) -> None:
