@@ -487,20 +487,25 @@ PAPER_RATIO_DEFINITIONS = {
 
 
 def check_budgets(report: dict[str, Any], budgets) -> list[str]:
-    """Broken budgets, each worded with the stage/metric, the value and the limit."""
+    """Broken budgets, each worded with the stage/metric, the value, the limit and the setting that
+    holds it (the ``[budgets]`` key and the command-line flag)."""
     out = []
     e2e = report["end_to_end"]
     if e2e["p95_ms"] > budgets.end_to_end_p95_ms:
-        out.append(f"end_to_end p95 {e2e['p95_ms']:.3f} ms > budget {budgets.end_to_end_p95_ms:g} ms")
+        out.append(f"end_to_end p95 {e2e['p95_ms']:.3f} ms > budget {budgets.end_to_end_p95_ms:g} ms "
+                   "(budgets.end_to_end_p95_ms, --budget-p95-ms)")
     if e2e["p99_ms"] > budgets.end_to_end_p99_ms:
-        out.append(f"end_to_end p99 {e2e['p99_ms']:.3f} ms > budget {budgets.end_to_end_p99_ms:g} ms")
+        out.append(f"end_to_end p99 {e2e['p99_ms']:.3f} ms > budget {budgets.end_to_end_p99_ms:g} ms "
+                   "(budgets.end_to_end_p99_ms, --budget-p99-ms)")
     if report["peak_rss_mb"] > budgets.peak_rss_mb:
-        out.append(f"peak_rss {report['peak_rss_mb']:.1f} MB > budget {budgets.peak_rss_mb:g} MB")
+        out.append(f"peak_rss {report['peak_rss_mb']:.1f} MB > budget {budgets.peak_rss_mb:g} MB "
+                   "(budgets.peak_rss_mb, --budget-rss-mb)")
     for stage, limit in budgets.stage_p95_ms.items():
         if stage not in report["stages"]:
             out.append(f"stage {stage!r}: no such stage (stages: {', '.join(report['stages'])})")
         elif report["stages"][stage]["p95_ms"] > limit:
-            out.append(f"stage {stage} p95 {report['stages'][stage]['p95_ms']:.3f} ms > budget {limit:g} ms")
+            out.append(f"stage {stage} p95 {report['stages'][stage]['p95_ms']:.3f} ms > budget {limit:g} ms "
+                       f"(budgets.stage_p95_ms.{stage}, --budget-stage)")
     return out
 
 

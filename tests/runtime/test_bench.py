@@ -83,6 +83,7 @@ def test_broken_budgets_exit_3_and_name_the_metric(tmp_path, model, replay):
     p = bench("--replay", replay, "--frames", 3, "--warmup", 1, "--model", model, "--budget-p95-ms", 0.001)
     assert p.returncode == 3, p.stderr
     assert "budget exceeded: end_to_end p95" in p.stderr
+    assert "(budgets.end_to_end_p95_ms, --budget-p95-ms)" in p.stderr  # the setting to change is named
     cfg = tmp_path / "stage.toml"
     cfg.write_text("[budgets]\nend_to_end_p95_ms = 60000\nend_to_end_p99_ms = 60000\npeak_rss_mb = 4000\n"
                    "stage_p95_ms = { infer = 0.001 }\n")
@@ -90,6 +91,7 @@ def test_broken_budgets_exit_3_and_name_the_metric(tmp_path, model, replay):
               "--json", tmp_path / "r.json")
     assert p.returncode == 3, p.stderr
     assert "stage infer p95" in p.stderr and "end_to_end" not in p.stderr
+    assert "budgets.stage_p95_ms.infer" in p.stderr
     assert json.loads((tmp_path / "r.json").read_text())["budget_violations"][0].startswith("stage infer p95")
 
 
