@@ -59,13 +59,13 @@ def binarize(mask: np.ndarray, threshold: float = 0.5, name: str = "mask") -> np
             return mask >= 1
         return mask > threshold * 255.0
     if mask.dtype in (np.float16, np.float32, np.float64):
-        m = mask.astype(np.float32, copy=False)
-        lo, hi = float(np.min(m)), float(np.max(m))
+        # the range in the mask's own dtype: a float64 value beyond float32 is out of range, not "infinite"
+        lo, hi = float(np.min(mask)), float(np.max(mask))
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise MaskError(f"{name}: float mask contains NaN or infinity")
         if lo < -_FLOAT_TOL or hi > 1.0 + _FLOAT_TOL:
             raise MaskError(f"{name}: float masks must be probabilities in [0, 1], got range [{lo:g}, {hi:g}]")
-        return m > threshold
+        return mask.astype(np.float32, copy=False) > threshold
     raise MaskError(f"{name}: unsupported dtype {mask.dtype} (expected uint8, bool or float probabilities)")
 
 

@@ -187,6 +187,17 @@ def test_probability_masks_with_poisoned_pixels(h, w, seed, poison, dtype):
     assert ("NaN" in str(e.value)) if poison in ("nan", "inf", "-inf") else ("[0, 1]" in str(e.value))
 
 
+@pytest.mark.filterwarnings("error")
+@pytest.mark.parametrize("value", [1e300, -1e300, 3.5e38])
+def test_float64_masks_beyond_float32_are_out_of_range_not_infinite(value):
+    """A float64 value float32 cannot hold is reported as the range it is, without a cast warning."""
+    m = np.zeros((16, 16), np.float64)
+    m[3, 4] = value
+    with pytest.raises(MaskError, match=r"probabilities in \[0, 1\], got range") as e:
+        extract_rows(m)
+    _clear(e.value)
+
+
 @pytest.mark.parametrize("thing", [None, 3, "mask", [[0, 1], [1, 0]], np.float32(0.5)])
 def test_non_arrays_are_mask_errors(thing):
     with pytest.raises(MaskError, match="numpy array|2-D"):
