@@ -266,6 +266,76 @@ def row_scores(pred_rows: list[Row], gt_rows: list[Row], height: int, width: int
     return RowScores(crda, precision, recall, hit, ang_err, x_err)
 
 
+def rows_through_one_point(rows: list[Row], height: int, width: int, samples: int = 200) -> list[Row] | None:
+    """Straight rows redrawn through their common point: what they would be if they met exactly.
+
+    On flat ground straight crop rows are parallel, so in the image they meet at one (vanishing) point,
+    and a ground-plane homography keeps them meeting at one point. Each row's least-squares line
+    x = a + b y keeps its slope b; the point (x_v, y_v) that the lines pass closest to (least squares
+    over a) is found, and each row becomes x = x_v + b (y - y_v), sampled from the bottom border up
+    and clipped to the image. Rows with (nearly) one slope are parallel in the image and are returned
+    as their own lines.
+
+    Parameters
+    ----------
+    rows : list of Row
+        Straight rows in image px (x right, y down), e.g. a label's (``gt_rows_from_label``).
+    height, width : int
+        The image size, px.
+
+    Returns
+    -------
+    list of Row or None
+        The redrawn rows (near -> far, ``x_bottom`` at y = height - 1), or None with fewer than 3 rows,
+        a curved one, or fewer than 2 redrawn rows inside the image.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from edge.rows import Row
+    >>> def line(xb, xt):  # a row from (xb, 511) to (xt, 0)
+    ...     p = np.array([[xb, 511.0], [xt, 0.0]], np.float32)
+    ...     return Row(points=p, angle_deg=0.0, x_bottom=xb, confidence=1.0, curved=False)
+    >>> rows = [line(100, 256), line(260, 260), line(412, 256)]  # the middle one 4 px off at the top
+    >>> met = rows_through_one_point(rows, 512, 512)
+    >>> [round(float(r.x_at(0.0)), 1) for r in met]  # now all through one point
+    [257.3, 257.3, 257.3]
+    >>> round(label_limit_crda(rows, 512, 512), 3)  # what meeting exactly costs against these rows
+    0.971
+    """
+    if len(rows) < 3 or any(r.curved for r in rows):
+        return None
+    ab = []
+    for r in rows:
+        p = r.points.astype(np.float64)
+        ab.append(np.linalg.lstsq(np.stack([np.ones(len(p)), p[:, 1]], 1), p[:, 0], rcond=None)[0])
+    ab = np.array(ab)
+    ys = np.linspace(height - 1.0, 0.0, samples)
+    if np.ptp(ab[:, 1]) < 1e-6:  # parallel in the image: they meet at infinity already
+        lines = [(a, b, 0.0) for a, b in ab]
+    else:
+        xv, yv = np.linalg.lstsq(np.stack([np.ones(len(ab)), -ab[:, 1]], 1), ab[:, 0], rcond=None)[0]
+        lines = [(xv, b, yv) for b in ab[:, 1]]
+    out = []
+    for x0, b, y0 in lines:
+        xs = x0 + b * (ys - y0)
+        m = (xs >= 0) & (xs <= width - 1)
+        if m.sum() >= 2:
+            out.append(Row(points=np.stack([xs[m], ys[m]], 1).astype(np.float32),
+                           angle_deg=float(math.degrees(math.atan(-b))), x_bottom=float(x0 + b * (height - 1.0 - y0)),
+                           confidence=1.0, curved=False))
+    return out if len(out) >= 2 else None
+
+
+def label_limit_crda(gt_rows: list[Row], height: int, width: int) -> float | None:
+    """CRDA of a label's own rows redrawn through one point (``rows_through_one_point``) against the
+    label: how much of CRDA the annotators' line errors cost a detector whose straight rows meet
+    exactly, as parallel rows on flat ground do. None where that is undefined (fewer than 3 straight
+    rows, or CRDA undefined)."""
+    met = rows_through_one_point(gt_rows, height, width)
+    return None if met is None else row_scores(met, gt_rows, height, width).crda
+
+
 # ----------------------------------------------------------------------------------------------------
 # per image and aggregate
 

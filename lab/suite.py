@@ -84,6 +84,14 @@ def score(ev: Evaluator, items: list[tuple[np.ndarray, np.ndarray, str]]) -> dic
     return {m: metrics.aggregate(v) for m, v in per.items()}
 
 
+def label_limit(items: list[tuple[np.ndarray, np.ndarray, str]]) -> dict:
+    """The labels' own limit under a condition: mean ``lab.metrics.label_limit_crda`` over the items
+    where it is defined (3+ straight label rows), and how many those are."""
+    vals = [metrics.label_limit_crda(metrics.gt_rows_from_label(lab), *lab.shape[:2]) for _, lab, _ in items]
+    vals = [v for v in vals if v is not None]
+    return {"crda": float(np.mean(vals)) if vals else None, "n_images": len(vals)}
+
+
 def rendered_set(profile: str, count: int, root: Path) -> Path:
     """The rendered set ``profile`` (``count`` frames, seed ``RENDER_SEED``) under ``root``, rendered once."""
     from lab.render_set import render_set
@@ -146,7 +154,7 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
                 group, desc = cond.group, cond.describe()
             agg = score(ev, items)
             results.append({"condition": name, "group": group, "description": desc, "n_images": len(items),
-                            "seconds": round(time.time() - t0, 1), "methods": agg})
+                            "seconds": round(time.time() - t0, 1), "methods": agg, "label_limit": label_limit(items)})
             if not progress:
                 crda = " ".join(f"{m} {_fmt(a.get('crda'), '{:.3f}')}" for m, a in agg.items())
                 print(f"edge-suite: {name}: {len(items)} images, CRDA {crda} ({time.time() - t0:.0f} s)",
@@ -175,14 +183,17 @@ def _fmt(v, fmt: str) -> str:
 def table_md(results: list[dict], methods: list[str]) -> str:
     """One markdown table: per condition, model / baseline for each key (model first)."""
     m, b = methods[0], methods[-1]
-    head = "| condition | group | n | " + " | ".join(f"{h} model / base" for _, h, _ in KEYS) + " | model >= base (CRDA) |"
-    lines = [head, "|" + "---|" * (len(KEYS) + 4)]
+    head = ("| condition | group | n | " + " | ".join(f"{h} model / base" for _, h, _ in KEYS)
+            + " | model >= base (CRDA) | labels' limit (CRDA) |")
+    lines = [head, "|" + "---|" * (len(KEYS) + 5)]
     for r in results:
         am, ab = r["methods"][m], r["methods"][b]
         cells = [f"{_fmt(am.get(k), f)} / {_fmt(ab.get(k), f)}" for k, _, f in KEYS]
         cm, cb = am.get("crda"), ab.get("crda")
         ok = "n/a" if cm is None or cb is None else ("yes" if cm >= cb else "**no**")
-        lines.append(f"| {r['condition']} | {r['group']} | {r['n_images']} | " + " | ".join(cells) + f" | {ok} |")
+        lim = r.get("label_limit") or {}
+        limit = f"{_fmt(lim.get('crda'), '{:.3f}')} ({lim.get('n_images', 0)})" if lim.get("crda") is not None else "n/a"
+        lines.append(f"| {r['condition']} | {r['group']} | {r['n_images']} | " + " | ".join(cells) + f" | {ok} | {limit} |")
     return "\n".join(lines) + "\n"
 
 
@@ -194,7 +205,11 @@ def report_md(summary: dict, plotted: bool) -> str:
           f"{summary['val_images']} val images from `{summary['data']}` per condition (limit {summary['limit']}), "
           f"{summary['rendered_per_set']} frames per rendered set (seed {summary['render_seed']}); metrics at "
           f"{summary['size']}x{summary['size']} (`lab.metrics`). Each cell: model / baseline. Centre angle is the mean "
-          "over centre-row hits only.", "", table_md(res, methods), "", "## Conditions", ""]
+          "over centre-row hits only. The labels' limit: CRDA of each image's straight label rows redrawn "
+          "through their common vanishing point, scored against the labels (`lab.metrics.label_limit_crda`; in "
+          "brackets, the images with 3+ straight label rows): what the annotators' line errors cost a detector "
+          "whose rows meet exactly, as parallel rows on flat ground do.", "", table_md(res, methods), "",
+          "## Conditions", ""]
     md += [f"- `{r['condition']}` ({r['group']}): {r['description']}" for r in res]
     md.append("")
     m, b = methods[0], methods[-1]

@@ -22,33 +22,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from lab import metrics  # noqa: E402
 from edge.config import load_config  # noqa: E402
 from export.data import list_labelled  # noqa: E402
+from lab import metrics  # noqa: E402
 from lab.evaluate import Evaluator  # noqa: E402
-from edge.rows import Row  # noqa: E402
-
-
-def _through_vanishing_point(rows: list) -> list | None:
-    """Straight rows x = a + b y refitted through their least-squares common point (x_v, y_v): each
-    keeps its slope b, a becomes x_v - b y_v. None with fewer than 3 rows or a curved one."""
-    if len(rows) < 3 or any(r.curved for r in rows):
-        return None
-    ab = []
-    for r in rows:
-        p = r.points.astype(np.float64)
-        ab.append(np.linalg.lstsq(np.stack([np.ones(len(p)), p[:, 1]], 1), p[:, 0], rcond=None)[0])
-    ab = np.array(ab)
-    xv, yv = np.linalg.lstsq(np.stack([np.ones(len(ab)), -ab[:, 1]], 1), ab[:, 0], rcond=None)[0]
-    out = []
-    ys = np.linspace(511.0, 0.0, 200)
-    for b in ab[:, 1]:
-        xs = xv + b * (ys - yv)
-        m = (xs >= 0) & (xs <= 511)
-        if m.sum() >= 2:
-            out.append(Row(points=np.stack([xs[m], ys[m]], 1).astype(np.float32), angle_deg=0.0,
-                           x_bottom=float(xv + b * (511.0 - yv)), confidence=1.0, curved=False))
-    return out if len(out) >= 2 else None
 
 
 def main() -> None:
@@ -64,7 +41,7 @@ def main() -> None:
         bgr = cv2.resize(cv2.imread(str(ip)), (512, 512), interpolation=cv2.INTER_AREA)
         gt = (cv2.resize(cv2.imread(str(lp), 0), (512, 512), interpolation=cv2.INTER_LINEAR) > 127).astype(np.uint8)
         gr = metrics.gt_rows_from_label(gt)
-        vp_rows = _through_vanishing_point(gr)
+        vp_rows = metrics.rows_through_one_point(gr, 512, 512)
         if vp_rows is not None:
             vp_crda.append(metrics.row_scores(vp_rows, gr, 512, 512).crda)
             if len(vp_rows) == len(gr):  # (a refitted row that leaves the image is not compared)

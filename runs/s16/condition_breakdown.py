@@ -9,7 +9,7 @@ the mount conditions) and the shipped pipeline as ``edge-suite`` runs it (16:9 r
 ground-truth points CRDA scores (the lower image half) are split into: no predicted row assigned,
 beyond the assigned row's extent, farther than 0.1 spacing, and the rest (mean CRDA score of those).
 The labels' own ceiling: each image's straight label rows (3 or more) refitted through their common
-vanishing point (``runs/crda_breakdown.py``), scored against the labels; on flat ground straight rows
+vanishing point (``lab.metrics.label_limit_crda``), scored against the labels; on flat ground straight rows
 are parallel, so a detector that draws the true rows meets at one point too, and label noise that
 is small against the spacing of the clean view can be large against the spacing of a moved camera.
 ``--labels-only`` skips the model (the ceiling alone).
@@ -24,9 +24,6 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from crda_breakdown import _through_vanishing_point  # noqa: E402
-
 from edge.config import load_config  # noqa: E402
 from export.conditions import CONDITIONS  # noqa: E402
 from lab import metrics  # noqa: E402
@@ -51,11 +48,9 @@ def main() -> None:
         if a.condition != "clean":
             bgr, lab = apply_condition(CONDITIONS[a.condition], bgr, lab, k)
         gr = metrics.gt_rows_from_label(lab)
-        vr = _through_vanishing_point(gr)
-        if vr is not None:
-            c = metrics.row_scores(vr, gr, 512, 512).crda
-            if c is not None:
-                vp_crda.append(c)
+        c = metrics.label_limit_crda(gr, 512, 512)
+        if c is not None:
+            vp_crda.append(c)
         if a.labels_only:
             continue
         _, rows, _ = ev.predict(bgr)["unet-tiles"]

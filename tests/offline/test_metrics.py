@@ -15,9 +15,11 @@ from lab.metrics import (
     gt_rows_from_label,
     hough_row_angles,
     image_metrics,
+    label_limit_crda,
     paper_angle_error,
     pixel_scores,
     row_scores,
+    rows_through_one_point,
 )
 
 H = W = 512
@@ -217,3 +219,43 @@ def test_real_labels_against_themselves(crdld):
     ext = aggregate(extracted)
     assert ext["crda"] > 0.98 and ext["row_precision"] > 0.98 and ext["row_recall"] > 0.98
     assert ext["centre_hit_rate"] == 1.0 and ext["centre_angle_err_deg"] < 0.5
+
+
+def test_rows_through_one_point_meet_and_keep_their_slopes():
+    # a fan through (256, -40), the middle row moved 6 px: redrawn, all pass one point again
+    vp = (256.0, -40.0)
+    xs_b = [20.0, 140.0, 262.0, 380.0, 500.0]
+    rows = [straight(xb, vp[0] + (xb - vp[0]) * 40.0 / (H - 1 + 40.0)) for xb in xs_b]
+    met = rows_through_one_point(rows, H, W)
+    assert met is not None and len(met) == 5
+    y = np.linspace(-60.0, -20.0, 41)  # where they meet now: the spread of x is smallest at one height
+    spread = np.ptp(np.stack([[float(r.x_at(v)) for v in y] for r in met]), axis=0)
+    assert spread.min() < 1e-3
+    for r, o in zip(met, rows, strict=True):  # each keeps its own slope
+        slope = lambda q: (float(q.x_at(0.0)) - float(q.x_at(H - 1.0))) / (H - 1.0)  # noqa: E731
+        assert slope(r) == pytest.approx(slope(o), abs=1e-6)
+    assert label_limit_crda(rows, H, W) < 1.0  # the moved row costs CRDA
+    exact = [straight(xb, vp[0] + (xb - vp[0]) * 40.0 / (H - 1 + 40.0)) for xb in (20.0, 140.0, 256.0, 380.0, 500.0)]
+    assert label_limit_crda(exact, H, W) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_rows_through_one_point_undefined_cases():
+    assert rows_through_one_point([straight(100, 200), straight(300, 250)], H, W) is None  # fewer than 3
+    curved = Row(points=np.array([[200, 511], [230, 256], [300, 0]], np.float32), angle_deg=10.0,
+                 x_bottom=200.0, confidence=1.0, curved=True)
+    assert rows_through_one_point([straight(100, 200), curved, straight(400, 300)], H, W) is None
+    assert label_limit_crda([straight(100, 200), straight(300, 250)], H, W) is None
+    # parallel in the image (the vanishing point at infinity): returned as they are
+    par = [straight(x, x + 30) for x in (100.0, 250.0, 400.0)]
+    met = rows_through_one_point(par, H, W)
+    assert [round(float(r.x_at(0.0)), 3) for r in met] == [130.0, 280.0, 430.0]
+    assert label_limit_crda(par, H, W) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_metrics_docstring_examples():
+    import doctest
+
+    import lab.metrics
+
+    result = doctest.testmod(lab.metrics, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0

@@ -31,8 +31,13 @@ def test_suite_scores_model_and_baseline_per_condition(tiny_val: Path, tmp_path:
         assert c["n_images"] >= 1
         for m in s["methods"]:
             assert {"crda", "row_precision", "row_recall", "centre_hit_rate", "centre_angle_err_deg"} <= set(c["methods"][m])
+        lim = c["label_limit"]  # the labels' own limit: defined on the images with 3+ straight label rows
+        assert set(lim) == {"crda", "n_images"} and 0 <= lim["n_images"] <= c["n_images"]
+        assert (lim["crda"] is None) == (lim["n_images"] == 0)
+        assert lim["crda"] is None or 0.0 <= lim["crda"] <= 1.0
     md = (out / "report.md").read_text()
     assert "| condition | group | n | CRDA model / base" in md and "| height-1.5m | mount |" in md
+    assert "labels' limit (CRDA) |" in md
     # the same run gives the same numbers (conditions and rendered sets are deterministic)
     rc = eval_main(["--suite", str(tiny_val), "--out", str(tmp_path / "again"), "--rendered", "1",
                     "--render-dir", str(tmp_path / "r2"), "--conditions", "clean,greyscale,height-1.5m,render:lettuce",
