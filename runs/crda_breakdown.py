@@ -28,6 +28,32 @@ from lab import metrics  # noqa: E402
 from lab.evaluate import Evaluator  # noqa: E402
 
 
+def split_loss(gr: list, rows: list, lost: np.ndarray, zs: list) -> None:
+    """Add one image's split to ``lost`` (shares of its scored label points: no row assigned, beyond the
+    assigned row's extent, farther than 0.1 spacing) and its scored points' |dx| / spacing to ``zs``
+    (the lower half, 512 px frame, CRDA's assignment)."""
+    v = np.arange(256, 512, dtype=float)
+    xg, vg = metrics._row_samples(gr, v, 512)
+    xp, vp = metrics._row_samples(rows, v, 512)
+    d = metrics._spacing(xg)
+    gsel = vg & np.isfinite(d)[None]
+    tot = max(1, gsel.sum())
+    if not xp.shape[0]:
+        lost[0] += 1.0
+        return
+    z = (xp[:, None] - xg[None]) / (metrics.SIGMA_CRDA * np.where(np.isfinite(d), d, 1))[None, None]
+    s = np.maximum(0, 1 - z * z) * (gsel[None] & vp[:, None])
+    r, c = linear_sum_assignment(-s.sum(2))
+    unassigned = np.ones(len(gr), bool)
+    unassigned[c] = False
+    lost[0] += gsel[unassigned].sum() / tot
+    for i, j in zip(r, c, strict=True):
+        lost[1] += (gsel[j] & ~vp[i]).sum() / tot
+        lost[2] += (gsel[j] & vp[i] & (np.abs(z[i, j]) >= 1)).sum() / tot
+        m = gsel[j] & vp[i] & (np.abs(z[i, j]) < 1)
+        zs.append(z[i, j][m] * metrics.SIGMA_CRDA)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("data", type=Path)
@@ -52,26 +78,7 @@ def main() -> None:
         if rs.crda is None:
             continue
         crdas.append(rs.crda)
-        v = np.arange(256, 512, dtype=float)
-        xg, vg = metrics._row_samples(gr, v, 512)
-        xp, vp = metrics._row_samples(rows, v, 512)
-        d = metrics._spacing(xg)
-        gsel = vg & np.isfinite(d)[None]
-        tot = gsel.sum()
-        if not xp.shape[0]:
-            lost[0] += 1.0
-            continue
-        z = (xp[:, None] - xg[None]) / (metrics.SIGMA_CRDA * np.where(np.isfinite(d), d, 1))[None, None]
-        s = np.maximum(0, 1 - z * z) * (gsel[None] & vp[:, None])
-        r, c = linear_sum_assignment(-s.sum(2))
-        unassigned = np.ones(len(gr), bool)
-        unassigned[c] = False
-        lost[0] += gsel[unassigned].sum() / tot
-        for i, j in zip(r, c, strict=True):
-            lost[1] += (gsel[j] & ~vp[i]).sum() / tot
-            lost[2] += (gsel[j] & vp[i] & (np.abs(z[i, j]) >= 1)).sum() / tot
-            m = gsel[j] & vp[i] & (np.abs(z[i, j]) < 1)
-            zs.append(z[i, j][m] * metrics.SIGMA_CRDA)
+        split_loss(gr, rows, lost, zs)
     z = np.concatenate(zs)
     n = len(crdas)
     print(f"{a.data}: {n} images, CRDA {np.mean(crdas):.3f}")

@@ -21,9 +21,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from crda_breakdown import split_loss  # noqa: E402
+
 from edge.config import load_config  # noqa: E402
 from export.conditions import CONDITIONS  # noqa: E402
 from lab import metrics  # noqa: E402
@@ -60,26 +62,7 @@ def main() -> None:
         crdas.append(rs.crda)
         n_gt.append(len(gr))
         n_pred.append(len(rows))
-        v = np.arange(256, 512, dtype=float)
-        xg, vg = metrics._row_samples(gr, v, 512)
-        xp, vp = metrics._row_samples(rows, v, 512)
-        d = metrics._spacing(xg)
-        gsel = vg & np.isfinite(d)[None]
-        tot = max(1, gsel.sum())
-        if not xp.shape[0]:
-            lost[0] += 1.0
-            continue
-        z = (xp[:, None] - xg[None]) / (metrics.SIGMA_CRDA * np.where(np.isfinite(d), d, 1))[None, None]
-        s = np.maximum(0, 1 - z * z) * (gsel[None] & vp[:, None])
-        r, c = linear_sum_assignment(-s.sum(2))
-        unassigned = np.ones(len(gr), bool)
-        unassigned[c] = False
-        lost[0] += gsel[unassigned].sum() / tot
-        for i, j in zip(r, c, strict=True):
-            lost[1] += (gsel[j] & ~vp[i]).sum() / tot
-            lost[2] += (gsel[j] & vp[i] & (np.abs(z[i, j]) >= 1)).sum() / tot
-            m = gsel[j] & vp[i] & (np.abs(z[i, j]) < 1)
-            zs.append(z[i, j][m] * metrics.SIGMA_CRDA)
+        split_loss(gr, rows, lost, zs)
     if a.labels_only:
         print(f"{a.condition}: the labels refitted through one vanishing point score CRDA {np.mean(vp_crda):.3f} "
               f"({len(vp_crda)} images)")
