@@ -74,22 +74,20 @@ def apply_condition(cond: Condition, bgr: np.ndarray, lab: np.ndarray, index: in
     return out, (draw_label(moved, (SIZE, SIZE)) > 127).astype(np.uint8)
 
 
-def score(ev: Evaluator, items: list[tuple[np.ndarray, np.ndarray, str]]) -> dict[str, dict]:
-    """{method: aggregate} over (image, label, name) items."""
+def score(ev: Evaluator, items: list[tuple[np.ndarray, np.ndarray, str]]) -> tuple[dict[str, dict], dict]:
+    """({method: aggregate}, the labels' own limit) over (image, label, name) items. The limit: mean
+    ``lab.metrics.label_limit_crda`` over the items where it is defined (3+ straight label rows), and
+    how many those are; from the same label rows the methods are scored against."""
     per: dict[str, list] = {m: [] for m in ev.methods()}
+    limits = []
     for bgr, lab, name in items:
         gt_rows = metrics.gt_rows_from_label(lab)
+        limits.append(metrics.label_limit_crda(gt_rows, *lab.shape[:2]))
         for meth, (prob, rows, thr) in ev.predict(bgr).items():
             per[meth].append(metrics.image_metrics(prob, lab, threshold=thr, pred_rows=rows, gt_rows=gt_rows, name=name))
-    return {m: metrics.aggregate(v) for m, v in per.items()}
-
-
-def label_limit(items: list[tuple[np.ndarray, np.ndarray, str]]) -> dict:
-    """The labels' own limit under a condition: mean ``lab.metrics.label_limit_crda`` over the items
-    where it is defined (3+ straight label rows), and how many those are."""
-    vals = [metrics.label_limit_crda(metrics.gt_rows_from_label(lab), *lab.shape[:2]) for _, lab, _ in items]
-    vals = [v for v in vals if v is not None]
-    return {"crda": float(np.mean(vals)) if vals else None, "n_images": len(vals)}
+    vals = [v for v in limits if v is not None]
+    limit = {"crda": float(np.mean(vals)) if vals else None, "n_images": len(vals)}
+    return {m: metrics.aggregate(v) for m, v in per.items()}, limit
 
 
 def rendered_set(profile: str, count: int, root: Path) -> Path:
@@ -152,9 +150,9 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
                 cond = CONDITIONS[name]
                 items = [(*apply_condition(cond, b, lab, k), n) for k, (b, lab, n) in enumerate(base)]
                 group, desc = cond.group, cond.describe()
-            agg = score(ev, items)
+            agg, limit = score(ev, items)
             results.append({"condition": name, "group": group, "description": desc, "n_images": len(items),
-                            "seconds": round(time.time() - t0, 1), "methods": agg, "label_limit": label_limit(items)})
+                            "seconds": round(time.time() - t0, 1), "methods": agg, "label_limit": limit})
             if not progress:
                 crda = " ".join(f"{m} {_fmt(a.get('crda'), '{:.3f}')}" for m, a in agg.items())
                 print(f"edge-suite: {name}: {len(items)} images, CRDA {crda} ({time.time() - t0:.0f} s)",
