@@ -20,6 +20,7 @@ import json
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import cv2
@@ -45,9 +46,13 @@ def export_fp32(ckpt_path: Path, out_path: Path) -> dict:
     model = ProbabilityHead(net).eval()
     x = torch.zeros(2, 3, spec.input_size, spec.input_size)
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    torch.onnx.export(model, (x,), str(out_path), input_names=["image"], output_names=["row_prob"],
-                      opset_version=OPSET, dynamo=True, external_data=False, verbose=False,
-                      dynamic_shapes={"x": {0: torch.export.Dim("batch", min=1, max=64)}})
+    with warnings.catch_warnings():
+        # torch 2.13's own exporter copies its pytree specs through a deprecated LeafSpec check: not ours to act on
+        warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)` is deprecated",
+                                category=FutureWarning)
+        torch.onnx.export(model, (x,), str(out_path), input_names=["image"], output_names=["row_prob"],
+                          opset_version=OPSET, dynamo=True, external_data=False, verbose=False,
+                          dynamic_shapes={"x": {0: torch.export.Dim("batch", min=1, max=64)}})
     return {"spec": ck["spec"], "epoch": ck["epoch"] + 1, "threshold": ck.get("threshold", 0.5),
             "train_metrics": ck.get("metrics", {}), "loss": ck.get("loss"), "seed": ck.get("seed"), "model": model}
 
