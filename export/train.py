@@ -17,6 +17,7 @@ accuracy, threshold), ``args.json``. Interrupt it at any time; the same command 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -131,6 +132,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--extra-share", type=float, default=None,
                     help="share of each epoch's views drawn from the --extra folders (cycling through them over the epochs; "
                          "every CRDLD train image stays in every epoch); default: the extras are simply added to the train set")
+    ap.add_argument("--extra-aspect", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="crop w/h range, in source px, of the views drawn from the --extra folders (default: the "
+                         f"CRDLD views' {AugmentSpec.crop_aspect[0]}-{AugmentSpec.crop_aspect[1]}); 0.5625 is one 512 px "
+                         "tile of a 16:9 frame squashed to a square, as the runtime's tiles see it")
     ap.add_argument("--mount", type=float, default=AugmentSpec.mount,
                     help="probability of a view from another camera mount (height 0.4-1.5 m, pitch 15-50 deg, roll +-5 deg, HFOV 50-95 deg)")
     ap.add_argument("--hard-sun", type=float, default=AugmentSpec.hard_sun,
@@ -211,6 +216,11 @@ def main(argv: list[str] | None = None) -> int:
             print("edge-train: --extra-share must be in [0, 1) and needs --extra folders with images", file=sys.stderr)
             return 2
         per_epoch_extra = min(n_extra, round(args.extra_share / (1 - args.extra_share) * n_main))
+    if args.extra_aspect is not None:
+        lo, hi = args.extra_aspect
+        if not (n_extra > 0 and 0 < lo <= hi and math.isfinite(hi)):
+            print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders with images", file=sys.stderr)
+            return 2
     rows = label_rows(tr_labs) if args.mount > 0 else None
     extra_order = np.random.default_rng([args.seed, 99]).permutation(n_extra)
     torch.manual_seed(args.seed)
@@ -254,6 +264,8 @@ def main(argv: list[str] | None = None) -> int:
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
     aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera,
                       area_views=args.area_views)
+    # the --extra views (indices from n_main on) may crop at their own aspect; the same draws either way
+    aug_extra = aug if args.extra_aspect is None else dataclasses.replace(aug, crop_aspect=tuple(args.extra_aspect))
     for epoch in range(start_epoch, args.epochs):
         rng = np.random.default_rng([args.seed, epoch])
         torch.manual_seed(args.seed * 1000 + epoch)
@@ -270,8 +282,9 @@ def main(argv: list[str] | None = None) -> int:
             idx = order[s * args.batch:(s + 1) * args.batch]
             scenes, views = [], []  # per image: scene, then light and camera (the draw order of export.data.augment)
             for i in idx:
-                scenes.append(augment_geometry(tr_imgs[i], tr_labs[i], aug, rng, None if rows is None else rows[i]))
-                views.append(augment_appearance(scenes[-1][0], aug, rng))
+                a = aug_extra if i >= n_main else aug
+                scenes.append(augment_geometry(tr_imgs[i], tr_labs[i], a, rng, None if rows is None else rows[i]))
+                views.append(augment_appearance(scenes[-1][0], a, rng))
             x = _to_tensor(views, size)
             y = torch.from_numpy(np.stack([lb for _, lb in scenes])[:, None].astype(np.float32))
             for g in opt.param_groups:

@@ -59,3 +59,32 @@ def test_extra_share_without_extras_is_refused(data: Path, tmp_path: Path, capsy
                      "--spec", "tiny", "--no-progress"])
     assert rc == 2
     assert "--extra-share" in capsys.readouterr().err
+
+
+def test_extra_aspect_crops_only_the_extra_views_at_their_own_aspect(data: Path, tmp_path: Path, monkeypatch) -> None:
+    seen: list[tuple[float, float]] = []
+    real = train.augment_geometry
+
+    def spy(img, lab, spec, rng, rows=None):
+        seen.append(spec.crop_aspect)
+        return real(img, lab, spec, rng, rows)
+
+    monkeypatch.setattr(train, "augment_geometry", spy)
+    out = tmp_path / "run"
+    assert train.main(["--data", str(data / "crdld"), "--extra", str(data / "extra"), "--extra-share", "0.25",
+                       "--extra-aspect", "0.5625", "0.5625", "--out", str(out), "--spec", "tiny", "--batch", "4",
+                       "--epochs", "1", "--no-progress", "--seed", "3"]) == 0
+    # 6 CRDLD views at the default range, 2 extra views (a quarter of the epoch) at the tiles' aspect
+    assert sorted(seen) == sorted([AugmentSpec.crop_aspect] * 6 + [(0.5625, 0.5625)] * 2)
+    assert json.loads((out / "args.json").read_text())["extra_aspect"] == [0.5625, 0.5625]
+
+
+@pytest.mark.parametrize("extra", [True, False])
+def test_a_bad_extra_aspect_is_refused(data: Path, tmp_path: Path, capsys, extra: bool) -> None:
+    argv = ["--data", str(data / "crdld"), "--extra-aspect", *(("0.8", "0.5") if extra else ("0.5", "0.6")),
+            "--out", str(tmp_path / "r"), "--spec", "tiny", "--no-progress"]
+    if extra:
+        argv += ["--extra", str(data / "extra")]
+    assert train.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--extra-aspect" in err and "Traceback" not in err
