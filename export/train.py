@@ -179,6 +179,11 @@ def _layers_added(n: int, kind: str = "context") -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.extra_aspect is not None:  # an argument error: refused before any image is loaded
+        lo, hi = args.extra_aspect
+        if not (args.extra and 0 < lo <= hi and math.isfinite(hi)):
+            print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders", file=sys.stderr)
+            return 2
     torch.set_num_threads(args.threads)
     spec = SPECS[args.spec]
     size = spec.input_size
@@ -216,11 +221,6 @@ def main(argv: list[str] | None = None) -> int:
             print("edge-train: --extra-share must be in [0, 1) and needs --extra folders with images", file=sys.stderr)
             return 2
         per_epoch_extra = min(n_extra, round(args.extra_share / (1 - args.extra_share) * n_main))
-    if args.extra_aspect is not None:
-        lo, hi = args.extra_aspect
-        if not (n_extra > 0 and 0 < lo <= hi and math.isfinite(hi)):
-            print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders with images", file=sys.stderr)
-            return 2
     rows = label_rows(tr_labs) if args.mount > 0 else None
     extra_order = np.random.default_rng([args.seed, 99]).permutation(n_extra)
     torch.manual_seed(args.seed)
