@@ -132,10 +132,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--extra-share", type=float, default=None,
                     help="share of each epoch's views drawn from the --extra folders (cycling through them over the epochs; "
                          "every CRDLD train image stays in every epoch); default: the extras are simply added to the train set")
-    ap.add_argument("--extra-aspect", type=float, nargs=2, default=None, metavar=("LO", "HI"),
-                    help="crop w/h range, in source px, of the views drawn from the --extra folders (default: the "
-                         f"CRDLD views' {AugmentSpec.crop_aspect[0]}-{AugmentSpec.crop_aspect[1]}); 0.5625 is one 512 px "
+    ap.add_argument("--crop-aspect", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="crop w/h range, in source px, of every training view (default: "
+                         f"{AugmentSpec.crop_aspect[0]}-{AugmentSpec.crop_aspect[1]}, log-uniform); 0.5625 is one 512 px "
                          "tile of a 16:9 frame squashed to a square, as the runtime's tiles see it")
+    ap.add_argument("--extra-aspect", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="crop w/h range of the views drawn from the --extra folders only (default: the CRDLD "
+                         "views' range, --crop-aspect)")
     ap.add_argument("--mount", type=float, default=AugmentSpec.mount,
                     help="probability of a view from another camera mount (height 0.4-1.5 m, pitch 15-50 deg, roll +-5 deg, HFOV 50-95 deg)")
     ap.add_argument("--hard-sun", type=float, default=AugmentSpec.hard_sun,
@@ -179,7 +182,11 @@ def _layers_added(n: int, kind: str = "context") -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    if args.extra_aspect is not None:  # an argument error: refused before any image is loaded
+    # argument errors: refused before any image is loaded
+    if args.crop_aspect is not None and not (0 < args.crop_aspect[0] <= args.crop_aspect[1] < math.inf):
+        print("edge-train: --crop-aspect LO HI needs 0 < LO <= HI", file=sys.stderr)
+        return 2
+    if args.extra_aspect is not None:
         lo, hi = args.extra_aspect
         if not (args.extra and 0 < lo <= hi and math.isfinite(hi)):
             print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders", file=sys.stderr)
@@ -263,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
     aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera,
-                      area_views=args.area_views)
+                      area_views=args.area_views,
+                      **({} if args.crop_aspect is None else {"crop_aspect": tuple(args.crop_aspect)}))
     # the --extra views (indices from n_main on) may crop at their own aspect; the same draws either way
     aug_extra = aug if args.extra_aspect is None else dataclasses.replace(aug, crop_aspect=tuple(args.extra_aspect))
     for epoch in range(start_epoch, args.epochs):

@@ -79,6 +79,36 @@ def test_extra_aspect_crops_only_the_extra_views_at_their_own_aspect(data: Path,
     assert json.loads((out / "args.json").read_text())["extra_aspect"] == [0.5625, 0.5625]
 
 
+def test_crop_aspect_sets_every_view_and_extra_aspect_overrides_the_extras(data: Path, tmp_path: Path,
+                                                                           monkeypatch) -> None:
+    seen: list[tuple[float, float]] = []
+    real = train.augment_geometry
+
+    def spy(img, lab, spec, rng, rows=None):
+        seen.append(spec.crop_aspect)
+        return real(img, lab, spec, rng, rows)
+
+    monkeypatch.setattr(train, "augment_geometry", spy)
+    common = ["--data", str(data / "crdld"), "--extra", str(data / "extra"), "--extra-share", "0.25",
+              "--crop-aspect", "0.5", "0.6", "--spec", "tiny", "--batch", "4", "--epochs", "1", "--no-progress",
+              "--seed", "3"]
+    assert train.main([*common, "--out", str(tmp_path / "a")]) == 0
+    assert seen == [(0.5, 0.6)] * 8  # the 6 CRDLD views and the 2 extra ones
+    assert json.loads((tmp_path / "a" / "args.json").read_text())["crop_aspect"] == [0.5, 0.6]
+    seen.clear()
+    assert train.main([*common, "--extra-aspect", "0.7", "0.7", "--out", str(tmp_path / "b")]) == 0
+    assert sorted(seen) == sorted([(0.5, 0.6)] * 6 + [(0.7, 0.7)] * 2)
+
+
+@pytest.mark.parametrize("bad", [("0.8", "0.5"), ("0", "0.5"), ("0.5", "inf")])
+def test_a_bad_crop_aspect_is_refused(data: Path, tmp_path: Path, capsys, bad: tuple[str, str]) -> None:
+    assert train.main(["--data", str(data / "crdld"), "--crop-aspect", *bad, "--out", str(tmp_path / "r"),
+                       "--spec", "tiny", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "--crop-aspect" in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()  # refused before anything is written
+
+
 @pytest.mark.parametrize("extra", [True, False])
 def test_a_bad_extra_aspect_is_refused(data: Path, tmp_path: Path, capsys, extra: bool) -> None:
     argv = ["--data", str(data / "crdld"), "--extra-aspect", *(("0.8", "0.5") if extra else ("0.5", "0.6")),
