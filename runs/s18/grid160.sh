@@ -1,4 +1,6 @@
 #!/bin/bash
+# (Stopped 2026-12-21 01:45 UTC before its first run ended: the rendered fixtures at 160 px lost row precision on
+# the curved segment, runs/s18/val-by-setting.txt; kept as the command that would run the check.)
 # Issue 19: the shipped model's closed-loop grid (runs/sim/ship_grid.sh, seed 1, rows.track on: the default)
 # with the row stage on a 160 px working grid (runs/s18/work_height_160.toml) instead of 256; compare with
 # the track-*-s1 runs (the same grid at 256): python runs/track/sim_compare.py-style, runs/s18/sim-compare.md.
