@@ -99,3 +99,15 @@ edge-suite ../shared/crdld/val --out runs/candidates/strip2/suite-full6 --condit
 python3 runs/candidates/compare.py runs/candidates/{soup3-50,strip2}/suite-full6/suite.json > runs/candidates/compare-strip2-full6.txt
 python runs/candidates/infer_ab.py edge/models/croprow_unet_int8.onnx /work/cand/{strip2,strip1,ws2-30}/models/croprow_unet_int8.onnx
 # not shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
+
+# Round 8 (2026-12-21 UTC, eighteenth session, the 2-core AMD EPYC VM without VNNI: here the shipped INT8 wise scores
+# val CRDA 0.745, runs/s18/val-by-setting.txt). aspect1 (renders + pseudo-labels at the tiles' aspect), dist2t (dist2b
+# with every view at the tiles' aspect) and its weight average with wise; dist3t (dist3 with the CRDLD views at it).
+bash runs/candidates/score.sh aspect1 runs/aspect1/last.pt
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{gen4,strip2,aspect1}/suite/suite.json \
+  > runs/candidates/compare-aspect1.txt
+bash runs/candidates/score.sh dist2t runs/dist2t/last.pt
+edge-soup runs/wise/best.pt runs/dist2t/last.pt --alpha 0.5 --out /work/cand/wt-50/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh wt-50 /work/cand/wt-50/run/best.pt
+python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist2b,dist2t,wt-50}/suite/suite.json \
+  > runs/candidates/compare-dist2t.txt
