@@ -180,17 +180,21 @@ def _layers_added(n: int, kind: str = "context") -> str:
     return "" if n == 0 else f", {n} {kind} layer{'s' if n > 1 else ''} added"
 
 
+def _finite_range(r: list[float]) -> bool:
+    """0 < lo <= hi < inf (NaN fails)."""
+    lo, hi = r
+    return 0 < lo <= hi < math.inf
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     # argument errors: refused before any image is loaded
-    if args.crop_aspect is not None and not (0 < args.crop_aspect[0] <= args.crop_aspect[1] < math.inf):
+    if args.crop_aspect is not None and not _finite_range(args.crop_aspect):
         print("edge-train: --crop-aspect LO HI needs 0 < LO <= HI", file=sys.stderr)
         return 2
-    if args.extra_aspect is not None:
-        lo, hi = args.extra_aspect
-        if not (args.extra and 0 < lo <= hi and math.isfinite(hi)):
-            print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders", file=sys.stderr)
-            return 2
+    if args.extra_aspect is not None and not (args.extra and _finite_range(args.extra_aspect)):
+        print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders", file=sys.stderr)
+        return 2
     torch.set_num_threads(args.threads)
     spec = SPECS[args.spec]
     size = spec.input_size
