@@ -111,3 +111,7 @@ edge-soup runs/wise/best.pt runs/dist2t/last.pt --alpha 0.5 --out /work/cand/wt-
 bash runs/candidates/score.sh wt-50 /work/cand/wt-50/run/best.pt
 python3 runs/candidates/compare.py runs/candidates/soup3-50/suite/suite.json runs/candidates/{dist2b,dist2t,wt-50}/suite/suite.json \
   > runs/candidates/compare-dist2t.txt
+bash runs/candidates/score.sh dist3t runs/dist3t/last.pt
+python3 runs/candidates/compare.py runs/s16/suite-shipped/suite.json runs/candidates/{dist3,dist2t,dist3t}/suite/suite.json \
+  > runs/candidates/compare-dist3t.txt
+# not shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
