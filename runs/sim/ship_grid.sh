@@ -3,10 +3,10 @@
 # radius 0 and 30; every scenario at 1 m/s, beet-young and maize at 2 m/s, 100 m) and issue 8's straight and
 # curved 100 m runs, command latency 180 ms, two at a time (run_eor.sh workers, the longest run first).
 # Names get the prefix PREFIX- (default wise, the model shipped 2026-12-15 10:30); each run is checked against its limits by eor_check.py (eor-runs.log).
-# Usage (venv active, PYTHONPATH at the tree): runs/sim/ship_grid.sh [PREFIX [SEED]]
+# Usage (venv active, PYTHONPATH at the tree): [SIM_EXTRA="--config FILE"] runs/sim/ship_grid.sh [PREFIX [SEED]]
 cd "$(dirname "$0")/../.." || exit 1
 mkdir -p /tmp/eor
-L="--latency-ms 180"
+L="--latency-ms 180 ${SIM_EXTRA:-}"  # SIM_EXTRA: more edge-sim options for every run (e.g. --config FILE)
 P=${1:-wise}
 S=${2:-1}
 cat > /tmp/eor/ship-$P-$S.a <<LIST

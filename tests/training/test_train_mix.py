@@ -61,7 +61,9 @@ def test_extra_share_without_extras_is_refused(data: Path, tmp_path: Path, capsy
     assert "--extra-share" in capsys.readouterr().err
 
 
-def test_extra_aspect_crops_only_the_extra_views_at_their_own_aspect(data: Path, tmp_path: Path, monkeypatch) -> None:
+@pytest.fixture
+def crop_aspects(monkeypatch) -> list[tuple[float, float]]:
+    """The crop w/h range of every training view edge-train makes (a spy on its view maker)."""
     seen: list[tuple[float, float]] = []
     real = train.augment_geometry
 
@@ -70,6 +72,12 @@ def test_extra_aspect_crops_only_the_extra_views_at_their_own_aspect(data: Path,
         return real(img, lab, spec, rng, rows)
 
     monkeypatch.setattr(train, "augment_geometry", spy)
+    return seen
+
+
+def test_extra_aspect_crops_only_the_extra_views_at_their_own_aspect(data: Path, tmp_path: Path,
+                                                                     crop_aspects: list) -> None:
+    seen = crop_aspects
     out = tmp_path / "run"
     assert train.main(["--data", str(data / "crdld"), "--extra", str(data / "extra"), "--extra-share", "0.25",
                        "--extra-aspect", "0.5625", "0.5625", "--out", str(out), "--spec", "tiny", "--batch", "4",
@@ -80,15 +88,8 @@ def test_extra_aspect_crops_only_the_extra_views_at_their_own_aspect(data: Path,
 
 
 def test_crop_aspect_sets_every_view_and_extra_aspect_overrides_the_extras(data: Path, tmp_path: Path,
-                                                                           monkeypatch) -> None:
-    seen: list[tuple[float, float]] = []
-    real = train.augment_geometry
-
-    def spy(img, lab, spec, rng, rows=None):
-        seen.append(spec.crop_aspect)
-        return real(img, lab, spec, rng, rows)
-
-    monkeypatch.setattr(train, "augment_geometry", spy)
+                                                                           crop_aspects: list) -> None:
+    seen = crop_aspects
     common = ["--data", str(data / "crdld"), "--extra", str(data / "extra"), "--extra-share", "0.25",
               "--crop-aspect", "0.5", "0.6", "--spec", "tiny", "--batch", "4", "--epochs", "1", "--no-progress",
               "--seed", "3"]
