@@ -86,7 +86,10 @@ def calibration_views(folder: Path, size: int, n: int, seed: int = 0) -> list[np
     return views
 
 
-def quantize_int8(fp32_path: Path, int8_path: Path, calib: list[np.ndarray], size: int) -> None:
+def quantize_int8(fp32_path: Path, int8_path: Path, calib: list[np.ndarray], size: int,
+                  reduce_range: bool = False) -> None:
+    """``fp32_path`` to a static INT8 QDQ model (per channel, QUInt8 activations, QInt8 weights) calibrated on
+    ``calib`` (BGR views); ``reduce_range``: 7-bit weights (onnxruntime's option for x86 CPUs without VNNI)."""
     from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
     from onnxruntime.quantization.shape_inference import quant_pre_process
 
@@ -102,7 +105,7 @@ def quantize_int8(fp32_path: Path, int8_path: Path, calib: list[np.ndarray], siz
         pre = Path(td) / "pre.onnx"
         quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
         quantize_static(str(pre), str(int8_path), Reader(), quant_format=QuantFormat.QDQ, per_channel=True,
-                        activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8)
+                        reduce_range=reduce_range, activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8)
 
 
 def parity(fp32_path: Path, int8_path: Path, val_dir: Path | None, threshold: float, limit: int | None,

@@ -274,8 +274,9 @@ def main(argv: list[str] | None = None) -> int:
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
     aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera,
-                      area_views=args.area_views,
-                      **({} if args.crop_aspect is None else {"crop_aspect": tuple(args.crop_aspect)}))
+                      area_views=args.area_views)
+    if args.crop_aspect is not None:
+        aug = dataclasses.replace(aug, crop_aspect=tuple(args.crop_aspect))
     # the --extra views (indices from n_main on) may crop at their own aspect; the same draws either way
     aug_extra = aug if args.extra_aspect is None else dataclasses.replace(aug, crop_aspect=tuple(args.extra_aspect))
     for epoch in range(start_epoch, args.epochs):
