@@ -308,9 +308,17 @@ def test_daemon_skips_bad_frames_names_them_and_counts_them_in_health(assets, tm
         sub.drain(1.0)
         h1 = health_via_zenoh(sub)
         sub.drain(2.0)
-        h2 = health_via_zenoh(sub)
+        # the status is the last frame's: the grey frame of each pass says no_rows, so sample
+        # (bounded) until a colour frame was last; every sample is one of this replay's statuses
+        samples = [health_via_zenoh(sub)]
+        deadline = time.monotonic() + 15.0
+        while samples[-1] and samples[-1]["status"] != "tracking" and time.monotonic() < deadline:
+            sub.drain(0.3)
+            samples.append(health_via_zenoh(sub))
+        h2 = samples[-1]
         assert daemon.proc.poll() is None, daemon.log_text()
     assert h1 and h2
+    assert {h["status"] for h in samples if h} <= {"tracking", "no_rows"}, [h["status"] for h in samples if h]
     # counted, and still counting on every loop of the replay
     assert h1["bad_frames"] >= len(bad) and h2["bad_frames"] > h1["bad_frames"], (h1["bad_frames"], h2["bad_frames"])
     assert h2["frames_processed"] > h1["frames_processed"] > 0 and h2["pipeline_faults"] == 0
