@@ -110,18 +110,24 @@ def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
 
 
 def _extras(args: dict) -> str:
-    """The extra training data and augmentation of a run (edge-train --extra, --mount, ...), if any."""
+    """The extra training data, augmentation, view aspect and distillation of a run (edge-train --extra,
+    --mount, --crop-aspect, --teacher, ...), if any."""
     extra = args.get("extra") or []
     aug = {k: args.get(k) for k in ("mount", "hard_sun", "camera") if args.get(k)}
-    if not extra and not aug:
-        return ""
     parts = []
     if extra:
         parts.append(f"{100 * float(args.get('extra_share', 0)):.0f} % of each epoch from "
                      + ", ".join(f"`{e}`" for e in extra))
     if aug:
         parts.append("augmentation shares " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in aug.items()))
-    return " " + "; ".join(parts) + "."
+    for key, what in (("crop_aspect", "every view"), ("extra_aspect", "the extra folders' views")):
+        if args.get(key):
+            lo, hi = args[key]
+            parts.append(f"{what} cropped at width / height {lo:g}-{hi:g}")
+    if args.get("teacher"):
+        parts.append(f"consistency distillation from `{args['teacher']}` ({100 * float(args.get('distill', 0)):.0f} % "
+                     "of the loss: the teacher's output on the same view before the light and camera changes)")
+    return " " + "; ".join(parts) + "." if parts else ""
 
 
 def main(argv: list[str] | None = None) -> int:

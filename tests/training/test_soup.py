@@ -133,3 +133,16 @@ def test_model_card_of_a_soup_names_the_average_and_both_parents(two_runs, tmp_p
     assert "Run note: for the card." in md
     card = json.loads((models / "model_card.json").read_text())
     assert card["training"]["epochs_run"] == 0 and card["training"]["alpha"] == 0.7
+
+
+def test_model_card_names_a_parents_distillation_and_view_aspect() -> None:
+    """A parent trained with --teacher/--distill and --crop-aspect is described as such on the card."""
+    from export import model_card
+
+    args = {"extra": ["/data/pseudo1"], "extra_share": 0.1, "hard_sun": 0.4, "mount": 0.0,
+            "crop_aspect": [0.45, 0.7], "extra_aspect": None, "teacher": "runs/wise/best.pt", "distill": 0.7}
+    text = model_card._extras(args)
+    assert "10 % of each epoch from `/data/pseudo1`" in text and "hard sun 0.4" in text and "mount" not in text
+    assert "every view cropped at width / height 0.45-0.7" in text
+    assert "consistency distillation from `runs/wise/best.pt` (70 % of the loss" in text
+    assert model_card._extras({"extra": [], "mount": 0.0}) == ""
