@@ -115,3 +115,22 @@ bash runs/candidates/score.sh dist3t runs/dist3t/last.pt
 python3 runs/candidates/compare.py runs/s16/suite-shipped/suite.json runs/candidates/{dist3,dist2t,dist3t}/suite/suite.json \
   > runs/candidates/compare-dist3t.txt
 # not shipped (docs/experiments.md); edge/models is untouched (wise, sha256 281f567e314f).
+# round 9 (2026-12-21, nineteenth session, this CPU): wise's recipe with the real-image run dist2t in place of ctx4
+for a in 0.5 0.4 0.3; do n=gd-${a#0.}0
+  edge-soup runs/g12/best.pt runs/dist2t/last.pt --alpha $a --out /work/cand/$n/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+  bash runs/candidates/score.sh $n /work/cand/$n/run/best.pt
+done
+python3 runs/candidates/compare.py runs/s16/suite-shipped/suite.json runs/candidates/{dist2t,gd-50,gd-40,gd-30}/suite/suite.json \
+  > runs/candidates/compare-gd.txt
+# the two leaders and wise on the first 100 val images per condition and 40 frames per rendered set (one CPU):
+edge-suite ../shared/crdld/val --out runs/s19/suite100-wise --limit 100 --rendered 40 --render-dir /work/data/suite-render40 \
+  --model edge/models/croprow_unet_int8.onnx --no-progress
+for n in gd-30 gd-40; do
+  edge-suite ../shared/crdld/val --out runs/s19/suite100-${n/-/} --limit 100 --rendered 40 --render-dir /work/data/suite-render40 \
+    --model /work/cand/$n/models/croprow_unet_int8.onnx --no-progress
+done
+python3 runs/candidates/compare.py runs/s19/suite100-{wise,gd30,gd40}/suite.json > runs/s19/suite100-compare.txt
+# gd-30, the leader, through the ship checks: exported as a shipped model is (edge-export ... --calib-n 200 --val
+# ../shared/crdld/val: byte-identical to /work/cand/gd-30/models, sha256 68c71604581d) into edge/models, then
+# runs/eval_model.sh (outputs kept in runs/candidates/gd-30/eval-model/) and runs/sim/ship_grid.sh gd30 1 (stopped
+# after its first run, gd30-scen-lettuce-v1-s1). Not shipped (docs/experiments.md): edge/models is back to wise.
