@@ -134,3 +134,14 @@ python3 runs/candidates/compare.py runs/s19/suite100-{wise,gd30,gd40}/suite.json
 # ../shared/crdld/val: byte-identical to /work/cand/gd-30/models, sha256 68c71604581d) into edge/models, then
 # runs/eval_model.sh (outputs kept in runs/candidates/gd-30/eval-model/) and runs/sim/ship_grid.sh gd30 1 (stopped
 # after its first run, gd30-scen-lettuce-v1-s1). Not shipped (docs/experiments.md): edge/models is back to wise.
+# round 10 (2026-12-21, nineteenth session, this CPU): the same soup with dist4 (dist2t's recipe + mount warps) as the anchor
+bash runs/candidates/score.sh dist4 runs/dist4/last.pt
+edge-soup runs/g12/best.pt runs/dist4/last.pt --alpha 0.3 --out /work/cand/gd4-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh gd4-30 /work/cand/gd4-30/run/best.pt
+python3 runs/candidates/compare.py runs/s16/suite-shipped/suite.json runs/candidates/{dist2t,gd-30,dist4,gd4-30}/suite/suite.json \
+  > runs/candidates/compare-dist4.txt
+edge-eval fixtures --model /work/cand/gd4-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/gd4-30/eval-fixtures \
+  --no-progress > runs/candidates/gd4-30/eval-fixtures.txt
+edge-eval ../shared/crdld/val --transform grey --model /work/cand/gd4-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+  --out /work/cand/gd4-30/eval-val-grey --no-progress > runs/candidates/gd4-30/eval-val-grey.txt
+# not shipped yet (docs/experiments.md): the 100-image suite and the closed-loop grid are still to run; edge/models is wise.
