@@ -123,13 +123,13 @@ done
 python3 runs/candidates/compare.py runs/s16/suite-shipped/suite.json runs/candidates/{dist2t,gd-50,gd-40,gd-30}/suite/suite.json \
   > runs/candidates/compare-gd.txt
 # the two leaders and wise on the first 100 val images per condition and 40 frames per rendered set (one CPU):
-edge-suite ../shared/crdld/val --out runs/s19/suite100-wise --limit 100 --rendered 40 --render-dir /work/data/suite-render40 \
+edge-suite ../shared/crdld/val --out runs/s19/s100-wise --limit 100 --rendered 40 --render-dir /work/data/suite-render40 \
   --model edge/models/croprow_unet_int8.onnx --no-progress
 for n in gd-30 gd-40; do
-  edge-suite ../shared/crdld/val --out runs/s19/suite100-${n/-/} --limit 100 --rendered 40 --render-dir /work/data/suite-render40 \
+  edge-suite ../shared/crdld/val --out runs/s19/s100-${n/-/} --limit 100 --rendered 40 --render-dir /work/data/suite-render40 \
     --model /work/cand/$n/models/croprow_unet_int8.onnx --no-progress
 done
-python3 runs/candidates/compare.py runs/s19/suite100-{wise,gd30,gd40}/suite.json > runs/s19/suite100-compare.txt
+python3 runs/candidates/compare.py runs/s19/s100-{wise,gd30,gd40}/suite.json > runs/s19/s100-compare.txt
 # gd-30, the leader, through the ship checks: exported as a shipped model is (edge-export ... --calib-n 200 --val
 # ../shared/crdld/val: byte-identical to /work/cand/gd-30/models, sha256 68c71604581d) into edge/models, then
 # runs/eval_model.sh (outputs kept in runs/candidates/gd-30/eval-model/) and runs/sim/ship_grid.sh gd30 1 (stopped
@@ -144,4 +144,7 @@ edge-eval fixtures --model /work/cand/gd4-30/models/croprow_unet_int8.onnx --mod
   --no-progress > runs/candidates/gd4-30/eval-fixtures.txt
 edge-eval ../shared/crdld/val --transform grey --model /work/cand/gd4-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
   --out /work/cand/gd4-30/eval-val-grey --no-progress > runs/candidates/gd4-30/eval-val-grey.txt
-# not shipped yet (docs/experiments.md): the 100-image suite and the closed-loop grid are still to run; edge/models is wise.
+edge-suite ../shared/crdld/val --out runs/s19/s100-gd4-30 --limit 100 --rendered 40 --render-dir /work/data/suite-render40 \
+  --model /work/cand/gd4-30/models/croprow_unet_int8.onnx --no-progress
+python3 runs/candidates/compare.py runs/s19/s100-{wise,gd30,gd40,gd4-30}/suite.json > runs/s19/s100-compare.txt
+# not shipped yet (docs/experiments.md): the closed-loop grid is still to run; edge/models is wise.
