@@ -80,10 +80,17 @@ def _soup_sentence(args: dict, log: list[dict]) -> str:
             "Both parents are described below." + _run_note(args))
 
 
-def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
+def _parent_run(ckpt: Path, depth: int = 0, seen: set[str] | None = None) -> list[str]:
     """Markdown lines describing the run a fine-tuned model was initialised from (its args.json and log),
-    and, when that run was itself initialised from another (or averaged from two), those runs too."""
+    and, when that run was itself initialised from another (or averaged from two), those runs too.
+
+    ``seen`` collects the run folders already described in this card: a lineage that reaches one run
+    twice (two parents with a common ancestor) describes it once and points back to it after."""
     run = ckpt.parent
+    seen = set() if seen is None else seen
+    if str(run) in seen:
+        return [f"`{ckpt}`: its run `{run}` is described above."]
+    seen.add(str(run))
     try:
         args = json.loads((run / "args.json").read_text())
         log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines() if x.strip()]
@@ -93,7 +100,7 @@ def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
         out = [f"### Weight average: `{run}`", "", _soup_sentence(args, log)]
         if depth < 4:
             for parent in args["soup_of"]:
-                out += ["", *_parent_run(Path(parent), depth + 1)]
+                out += ["", *_parent_run(Path(parent), depth + 1, seen)]
         return out
     ep = _epoch_of(ckpt, log)
     out = [f"### Initialisation: `{run}`", "",
@@ -105,7 +112,7 @@ def _parent_run(ckpt: Path, depth: int = 0) -> list[str]:
            + _extras(args) + _resumes(args.get("resumes", [])) + _run_note(args), "",
            *_epoch_table(log)]
     if args.get("init") and depth < 4:
-        out += ["", *_parent_run(Path(args["init"]), depth + 1)]
+        out += ["", *_parent_run(Path(args["init"]), depth + 1, seen)]
     return out
 
 
@@ -175,8 +182,9 @@ def main(argv: list[str] | None = None) -> int:
            "## Training", ""]
     if args.get("soup_of"):
         md.append(_soup_sentence(args, log))
+        seen: set[str] = set()
         for parent in args["soup_of"]:
-            md += ["", *_parent_run(Path(parent))]
+            md += ["", *_parent_run(Path(parent), seen=seen)]
     else:
         md += [f"Data: CRDLD train split (`{args['data']}/train`, labels resized and thresholded at 127"
                + (f"; {args['train_images']} images with the extra folders" if args.get("extra") else

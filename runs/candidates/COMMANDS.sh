@@ -148,3 +148,7 @@ edge-suite ../shared/crdld/val --out runs/s19/s100-gd4-30 --limit 100 --rendered
   --model /work/cand/gd4-30/models/croprow_unet_int8.onnx --no-progress
 python3 runs/candidates/compare.py runs/s19/s100-{wise,gd30,gd40,gd4-30}/suite.json > runs/s19/s100-compare.txt
 # not shipped yet (docs/experiments.md): the closed-loop grid is still to run; edge/models is wise.
+# (twentieth session, 2026-12-21) the closed-loop grid finished, then seeds 2 and 3 of the curved runs:
+SIM_EXTRA="--model /work/cand/gd4-30/models/croprow_unet_int8.onnx" PYTHONPATH=$PWD runs/sim/ship_grid.sh gd4s30 1
+# (gd4s30-headland-r30-s2/-s3 and gd4s30-curved30-s2/-s3: the same lines as ship_grid.sh with --seed 2 / 3, via run_eor.sh)
+# shipped as croprow-unet-edge16ctx4-gd4: runs/ship-gd4.sh (its INT8 file is byte-identical to this candidate's, sha256 b8f8ea96b0f6)

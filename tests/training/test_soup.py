@@ -146,3 +146,27 @@ def test_model_card_names_a_parents_distillation_and_view_aspect() -> None:
     assert "every view cropped at width / height 0.45-0.7" in text
     assert "consistency distillation from `runs/wise/best.pt` (70 % of the loss" in text
     assert model_card._extras({"extra": [], "mount": 0.0}) == ""
+
+
+def test_model_card_describes_a_shared_ancestor_once(tmp_path: Path) -> None:
+    """Two parents fine-tuned from one run (the shipped soup's lineage) describe that run once, then point to it."""
+    from export import model_card
+
+    def run(name: str, init: str | None) -> Path:
+        d = tmp_path / name
+        d.mkdir()
+        args = {"spec": "edge-ctx4", "spec_dict": {"base": 16}, "loss": "bce_dice", "pos_weight": 3.0, "lr": 1e-4,
+                "batch": 8, "seed": 1, "grey": 0.3, "init": init, "extra": []}
+        (d / "args.json").write_text(json.dumps(args))
+        (d / "log.jsonl").write_text(json.dumps({"epoch": 1, "train_loss": 1.0, "val_loss": 1.0, "val_iou": 0.25,
+                                                 "val_threshold": 0.5, "seconds": 100}) + "\n")
+        return d / "best.pt"
+
+    base = run("base", None)
+    a, b = run("a", str(base)), run("b", str(base))
+    seen: set[str] = set()
+    md = [*model_card._parent_run(a, seen=seen), *model_card._parent_run(b, seen=seen)]
+    assert sum(f"### Initialisation: `{base.parent}`" == line for line in md) == 1
+    assert f"`{base}`: its run `{base.parent}` is described above." in md
+    assert f"### Initialisation: `{b.parent}`" in md  # a sibling is still described in full
+    assert model_card._parent_run(base)[0] == f"### Initialisation: `{base.parent}`"  # no shared state between cards
