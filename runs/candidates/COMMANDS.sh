@@ -152,3 +152,13 @@ python3 runs/candidates/compare.py runs/s19/s100-{wise,gd30,gd40,gd4-30}/suite.j
 SIM_EXTRA="--model /work/cand/gd4-30/models/croprow_unet_int8.onnx" PYTHONPATH=$PWD runs/sim/ship_grid.sh gd4s30 1
 # (gd4s30-headland-r30-s2/-s3 and gd4s30-curved30-s2/-s3: the same lines as ship_grid.sh with --seed 2 / 3, via run_eor.sh)
 # shipped as croprow-unet-edge16ctx4-gd4: runs/ship-gd4.sh (its INT8 file is byte-identical to this candidate's, sha256 b8f8ea96b0f6)
+# round 11 (2026-12-21, twentieth session, this CPU): the shipped gd4 with a fifth of ctx4 back (0.56 g12 + 0.24 dist4 + 0.2 ctx4),
+# to see whether ctx4 brings greyscale and steep pitch back without the rendered-crop gain going
+edge-soup runs/gd4-30/best.pt runs/ctx4/best.pt --alpha 0.2 --out /work/cand/gdc-20/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh gdc-20 /work/cand/gdc-20/run/best.pt
+edge-eval ../shared/crdld/val --transform grey --model /work/cand/gdc-20/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+  --out /work/cand/gdc-20/eval-val-grey --no-progress > runs/candidates/gdc-20/eval-val-grey.txt
+edge-eval fixtures --model /work/cand/gdc-20/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/gdc-20/eval-fixtures \
+  --no-progress > runs/candidates/gdc-20/eval-fixtures.txt
+python3 runs/candidates/compare.py runs/s16/suite-shipped/suite.json runs/candidates/{gd4-30,gdc-20}/suite/suite.json > runs/candidates/compare-gdc.txt
+# not shipped (docs/experiments.md): below gd4 on val, the renders and the fixtures; greyscale +0.007 only
