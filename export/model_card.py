@@ -77,7 +77,7 @@ def _soup_sentence(args: dict, log: list[dict]) -> str:
             f"batch-norm statistics re-estimated on {args.get('recalib')} augmented training views (`{args.get('data')}` "
             f"train split and {', '.join(f'`{e}`' for e in args.get('extra', [])) or 'no extra folder'}, greyscale "
             f"{100 * float(args.get('grey', 0.3)):.0f} %, seed {args.get('seed')}); threshold chosen on val{val}. "
-            "Both parents are described below." + _run_note(args))
+            "Both parents are described in this card." + _run_note(args))
 
 
 def _parent_run(ckpt: Path, depth: int = 0, seen: set[str] | None = None) -> list[str]:

@@ -35,9 +35,14 @@ for s in 2 3; do   # headland r30 seed 1 came within 0.06 cm of its 3 cm limit: 
     "gd4s30-curved30-s$s --distance 100 --radius 30 --speed 1 --seed $s --latency-ms 180" > /tmp/eor/gd4-s$s
   PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/gd4-s$s &
 done; wait
-# seeds 2 and 3 of the other runs but straight, beet-young (1 and 2 m/s) and maize at 2 m/s (stopped at the
-# session's end): the ship_grid.sh lines of rough, lettuce, maize v1, headland r0, beet-late, dense weeds and
-# hard sun with --seed 2 / 3, one run_eor.sh worker per seed
+# seeds 2 and 3 of 7 more runs (those of straight, beet-young at 1 and 2 m/s and maize at 2 m/s were stopped at
+# the session's end), one run_eor.sh worker per seed
+for s in 2 3; do
+  for sc in rough lettuce maize; do echo "gd4s30-scen-$sc-v1-s$s --distance 100 --radius 0 --speed 1 --seed $s --scenario $sc --latency-ms 180"; done > /tmp/eor/gd4-seed$s
+  echo "gd4s30-headland-r0-s$s --distance 60 --radius 0 --speed 1 --seed $s --headland --latency-ms 180" >> /tmp/eor/gd4-seed$s
+  for sc in beet-late dense-weeds hard-sun; do echo "gd4s30-scen-$sc-v1-s$s --distance 100 --radius 0 --speed 1 --seed $s --scenario $sc --latency-ms 180"; done >> /tmp/eor/gd4-seed$s
+  PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/gd4-seed$s &
+done; wait
 python runs/sim/ship_summary.py gd4s30 track > runs/sim/ship-summary-gd4.md
 # 5. the card
 python -m export.model_card --models edge/models --run runs/gd4-30 --eval runs/eval-val/metrics.json \
