@@ -43,6 +43,14 @@ for s in 2 3; do
   for sc in beet-late dense-weeds hard-sun; do echo "gd4s30-scen-$sc-v1-s$s --distance 100 --radius 0 --speed 1 --seed $s --scenario $sc --latency-ms 180"; done >> /tmp/eor/gd4-seed$s
   PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/gd4-seed$s &
 done; wait
+# (2026-12-21, 21st session) seeds 2 and 3 of the last three: straight (= beet-young at 1 m/s: the same arguments, the
+# default scenario, so beet-young-v1 is not run twice), beet-young and maize at 2 m/s
+for s in 2 3; do
+  printf '%s\n' "gd4s30-straight-s$s --distance 100 --radius 0 --speed 1 --seed $s --latency-ms 180" \
+    "gd4s30-scen-beet-young-v2-s$s --distance 100 --radius 0 --speed 2 --seed $s --scenario beet-young --latency-ms 180" \
+    "gd4s30-scen-maize-v2-s$s --distance 100 --radius 0 --speed 2 --seed $s --scenario maize --latency-ms 180" > /tmp/eor/gd4-rest$s
+  PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/gd4-rest$s &
+done; wait
 python runs/sim/ship_summary.py gd4s30 track > runs/sim/ship-summary-gd4.md
 # 5. the card
 python -m export.model_card --models edge/models --run runs/gd4-30 --eval runs/eval-val/metrics.json \
