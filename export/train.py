@@ -31,6 +31,7 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from edge.inference import preprocess
+from export.conditions import greyscale
 from export.data import AugmentSpec, augment_appearance, augment_geometry, eval_view, label_rows, load_split
 from export.model import CHECKPOINT_ERRORS, SPECS, UNet, UNetSpec, count_parameters, init_state, load_net
 
@@ -167,6 +168,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          "is widened and missing context layers start as the identity, computing the same function at the start; ignored when --out holds last.pt, which resumes)")
     ap.add_argument("--grey", type=float, default=AugmentSpec.grey,
                     help="probability of a greyscale training view (robustness to other cameras)")
+    ap.add_argument("--val-transform", choices=["none", "grey"], default="none",
+                    help="view val through this first (grey: luma only, as a mono camera), so that best.pt is the best "
+                         "epoch for that camera (a model for mono cameras)")
     ap.add_argument("--teacher", type=Path, default=None,
                     help="checkpoint whose output on each view before the light-and-camera augmentation is a second "
                          "target (consistency distillation; see --distill)")
@@ -202,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         tr_imgs, tr_labs = load_split(args.data / "train", limit=args.limit)
         va_imgs, va_labs = load_split(args.data / "val", limit=args.val_limit or args.limit)
+        if args.val_transform == "grey":
+            va_imgs = np.stack([greyscale(im) for im in va_imgs])
         n_main = len(tr_imgs)
         for extra in args.extra:
             ei, el = load_split(extra, limit=args.limit)

@@ -78,3 +78,22 @@ def test_a_bad_teacher_or_weight_is_one_line_and_exit_2(data: Path, tmp_path: Pa
     assert "junk.pt" in capsys.readouterr().err
     assert train.main([*common, "--teacher", str(tmp_path / "junk.pt"), "--distill", "0"]) == 2
     assert "--distill" in capsys.readouterr().err
+
+
+def test_val_transform_grey_scores_and_chooses_on_grey_val(data: Path, tmp_path: Path) -> None:
+    """--val-transform grey: the epoch's val figures (and so best.pt) are the net's on the greyscale val images."""
+    import json
+
+    from export.conditions import greyscale
+
+    common = ["--data", str(data), "--spec", "tiny", "--batch", "4", "--no-progress", "--epochs", "1", "--seed", "3"]
+    assert train.main([*common, "--out", str(tmp_path / "grey"), "--val-transform", "grey"]) == 0
+    rec = json.loads((tmp_path / "grey" / "log.jsonl").read_text().splitlines()[-1])
+    assert json.loads((tmp_path / "grey" / "args.json").read_text())["val_transform"] == "grey"
+    net = load_net(tmp_path / "grey" / "last.pt")[0]
+    imgs, labs = load_split(data / "val")
+    size = net.spec.input_size
+    grey = train.evaluate(net, np.stack([greyscale(i) for i in imgs]), labs, size, "bce_dice", 3.0)
+    colour = train.evaluate(net, imgs, labs, size, "bce_dice", 3.0)
+    assert rec["val_loss"] == pytest.approx(grey["val_loss"], rel=1e-5)
+    assert abs(colour["val_loss"] - grey["val_loss"]) > 1e-4  # the transform changed what was scored
