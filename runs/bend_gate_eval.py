@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import edge.rows.extract as ex  # noqa: E402
 from edge.rows.fit import _assign  # noqa: E402
-from prior_eval import score  # noqa: E402
+from prior_eval import metrics_line, score  # noqa: E402
 
 A = argparse.Namespace(sag=3.0, min_rows=3, agree=1.0)
 STATE = {"m": None, "pts": None, "grid": None, "gated": 0}
@@ -79,9 +79,8 @@ def main() -> int:
             g = score(p, [], verbose=a.v)
         if a.v:
             print(buf.getvalue(), end="")
-        print(f"{p.stem:8s} sag {a.sag} min_rows {a.min_rows} agree {a.agree}: CRDA {g['crda']:.4f} "
-              f"P {g['row_precision']:.4f} R {g['row_recall']:.4f} hit {g['centre_hit_rate']:.4f} "
-              f"ang {g['centre_angle_err_deg']:.4f}  gated {STATE['gated']}", flush=True)
+        print(f"{p.stem:8s} sag {a.sag} min_rows {a.min_rows} agree {a.agree}: {metrics_line(g)}  "
+              f"gated {STATE['gated']}", flush=True)
     return 0
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import edge.rows.extract as ex  # noqa: E402
-from prior_eval import score  # noqa: E402
+from prior_eval import metrics_line, score  # noqa: E402
 
 _orig = ex._fan_rows
 ARGS = argparse.Namespace(margin=0.0, match=0.5, lower=0.5)
@@ -77,9 +77,8 @@ def main() -> int:
         STATS.update(fan=0, swapped=0)
         with contextlib.redirect_stdout(io.StringIO()):
             g = score(p, [])
-        print(f"{p.stem:8s} margin {a.margin} match {a.match} lower {a.lower} off {a.off}: CRDA {g['crda']:.4f} "
-              f"P {g['row_precision']:.4f} R {g['row_recall']:.4f} hit {g['centre_hit_rate']:.4f} "
-              f"ang {g['centre_angle_err_deg']:.4f}  fans {STATS['fan']} swapped {STATS['swapped']}", flush=True)
+        print(f"{p.stem:8s} margin {a.margin} match {a.match} lower {a.lower} off {a.off}: {metrics_line(g)}  "
+              f"fans {STATS['fan']} swapped {STATS['swapped']}", flush=True)
     return 0
 
 

@@ -114,6 +114,12 @@ def score(path: Path, sets: list[str], verbose: bool = False,
     return agg
 
 
+def metrics_line(g: dict) -> str:
+    """CRDA, row P / R, centre hit and centre angle of ``score``'s aggregate, 4 decimals."""
+    return (f"CRDA {g['crda']:.4f} P {g['row_precision']:.4f} R {g['row_recall']:.4f} "
+            f"hit {g['centre_hit_rate']:.4f} ang {g['centre_angle_err_deg']:.4f}")
+
+
 def main() -> int:
     steady_heap()  # the row stage's ms/img as inside the pipeline (runs/steady_heap.py)
     ap = argparse.ArgumentParser()
