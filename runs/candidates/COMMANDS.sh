@@ -162,3 +162,13 @@ edge-eval fixtures --model /work/cand/gdc-20/models/croprow_unet_int8.onnx --mod
   --no-progress > runs/candidates/gdc-20/eval-fixtures.txt
 python3 runs/candidates/compare.py runs/s16/suite-shipped/suite.json runs/candidates/{gd4-30,gdc-20}/suite/suite.json > runs/candidates/compare-gdc.txt
 # not shipped (docs/experiments.md): below gd4 on val, the renders and the fixtures; greyscale +0.007 only
+# round 12 (2026-12-21, twenty-first session, this CPU): a second distillation round from the shipped gd4 (runs/dist5/COMMAND.txt),
+# averaged back into gd4 as dist4 was into g12
+edge-soup runs/gd4-30/best.pt runs/dist5/last.pt --alpha 0.3 --out /work/cand/gd5-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh gd5-30 /work/cand/gd5-30/run/best.pt
+edge-eval fixtures --model /work/cand/gd5-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/gd5-30/eval-fixtures \
+  --no-progress > runs/candidates/gd5-30/eval-fixtures.txt
+edge-eval ../shared/crdld/val --transform grey --model /work/cand/gd5-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+  --out /work/cand/gd5-30/eval-val-grey --no-progress > runs/candidates/gd5-30/eval-val-grey.txt
+python3 runs/candidates/compare.py runs/candidates/gd4-30/suite/suite.json runs/candidates/gd5-30/suite/suite.json > runs/candidates/compare-gd5.txt
+# not shipped (docs/experiments.md): real-image mean +0.004 and row P 0.953, but rendered crops 0.822 -> 0.784 (lettuce below the baseline), fixtures 0.772 -> 0.739
