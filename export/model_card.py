@@ -68,6 +68,11 @@ def _epoch_of(ckpt: Path, log: list[dict]) -> dict:
     return max(log, key=lambda r: r["val_iou"]) if ckpt.name == "best.pt" else log[-1]
 
 
+def _val_name(args: dict) -> str:
+    """What a run's epochs were scored on: ``val``, or ``greyscale val`` (``edge-train --val-transform grey``)."""
+    return "greyscale val" if args.get("val_transform") == "grey" else "val"
+
+
 def _soup_sentence(args: dict, log: list[dict]) -> str:
     """One paragraph on an edge-soup run (its args.json has ``soup_of``)."""
     a, b = args["soup_of"]
@@ -108,7 +113,7 @@ def _parent_run(ckpt: Path, depth: int = 0, seen: set[str] | None = None) -> lis
            + f": U-Net `{args.get('spec', 'edge')}` ({', '.join(f'{k} {v}' for k, v in args.get('spec_dict', {}).items())}), "
            f"loss `{args['loss']}` (positive-class weight {args['pos_weight']}), Adam lr {args['lr']}, "
            f"batch {args['batch']}, seed {args['seed']}, greyscale {100 * float(args.get('grey', 0.08)):.0f} % of views, "
-           f"{len(log)} epochs; `{ckpt.name}` is epoch {ep['epoch']} (val IoU {ep['val_iou']:.3f})."
+           f"{len(log)} epochs; `{ckpt.name}` is epoch {ep['epoch']} ({_val_name(args)} IoU {ep['val_iou']:.3f})."
            + _extras(args) + _resumes(args.get("resumes", [])) + _run_note(args), "",
            *_epoch_table(log)]
     if args.get("init") and depth < 4:
@@ -188,10 +193,10 @@ def main(argv: list[str] | None = None) -> int:
     else:
         md += [f"Data: CRDLD train split (`{args['data']}/train`, labels resized and thresholded at 127"
                + (f"; {args['train_images']} images with the extra folders" if args.get("extra") else
-                  f", {args['train_images']} images") + f"), selected on val ({args['val_images']} images) by hard IoU at "
+                  f", {args['train_images']} images") + f"), selected on {_val_name(args)} ({args['val_images']} images) by hard IoU at "
                f"the best of five thresholds. Loss `{args['loss']}` (BCE with positive-class weight {args['pos_weight']} + "
                f"soft Dice), Adam lr {args['lr']} with one warm-up epoch and cosine decay, batch {args['batch']}, seed "
-               f"{args['seed']}, {len(log)} epochs run on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} (val IoU "
+               f"{args['seed']}, {len(log)} epochs run on 2 CPU cores; shipped checkpoint: epoch {best['epoch']} ({_val_name(args)} IoU "
                f"{best['val_iou']:.3f} at threshold {best['val_threshold']})." + _extras(args) + _resumes(args.get("resumes", []))
                + (f" Initialised from `{args['init']}` (fine-tuning; that run is described below)." if args.get("init") else "")
                + _run_note(args), "",

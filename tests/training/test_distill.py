@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +11,10 @@ import pytest
 torch = pytest.importorskip("torch", reason="the train extra (torch) is not installed")
 
 from export import train  # noqa: E402
+from export.conditions import greyscale  # noqa: E402
 from export.data import AugmentSpec, augment, augment_appearance, augment_geometry, eval_view, load_split  # noqa: E402
 from export.model import UNet, load_net  # noqa: E402
+from export.model_card import _parent_run  # noqa: E402
 
 
 def test_augment_is_the_scene_then_light_and_camera_from_one_stream(data: Path) -> None:
@@ -81,11 +84,8 @@ def test_a_bad_teacher_or_weight_is_one_line_and_exit_2(data: Path, tmp_path: Pa
 
 
 def test_val_transform_grey_scores_and_chooses_on_grey_val(data: Path, tmp_path: Path) -> None:
-    """--val-transform grey: the epoch's val figures (and so best.pt) are the net's on the greyscale val images."""
-    import json
-
-    from export.conditions import greyscale
-
+    """--val-transform grey: the epoch's val figures (and so best.pt) are the net's on the greyscale val images,
+    and the model card says so."""
     common = ["--data", str(data), "--spec", "tiny", "--batch", "4", "--no-progress", "--epochs", "1", "--seed", "3"]
     assert train.main([*common, "--out", str(tmp_path / "grey"), "--val-transform", "grey"]) == 0
     rec = json.loads((tmp_path / "grey" / "log.jsonl").read_text().splitlines()[-1])
@@ -97,3 +97,4 @@ def test_val_transform_grey_scores_and_chooses_on_grey_val(data: Path, tmp_path:
     colour = train.evaluate(net, imgs, labs, size, "bce_dice", 3.0)
     assert rec["val_loss"] == pytest.approx(grey["val_loss"], rel=1e-5)
     assert abs(colour["val_loss"] - grey["val_loss"]) > 1e-4  # the transform changed what was scored
+    assert "(greyscale val IoU" in "\n".join(_parent_run(tmp_path / "grey" / "last.pt"))
