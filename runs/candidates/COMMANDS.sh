@@ -172,3 +172,14 @@ edge-eval ../shared/crdld/val --transform grey --model /work/cand/gd5-30/models/
   --out /work/cand/gd5-30/eval-val-grey --no-progress > runs/candidates/gd5-30/eval-val-grey.txt
 python3 runs/candidates/compare.py runs/candidates/gd4-30/suite/suite.json runs/candidates/gd5-30/suite/suite.json > runs/candidates/compare-gd5.txt
 # not shipped (docs/experiments.md): real-image mean +0.004 and row P 0.953, but rendered crops 0.822 -> 0.784 (lettuce below the baseline), fixtures 0.772 -> 0.739
+
+# round 13 (2026-12-21, twenty-second session, this CPU): half of round 12's dist5 weight (0.85 gd4 + 0.15 dist5; dist5's own
+# checkpoint had left the disk, so gd5-30 (= 0.7 gd4 + 0.3 dist5 in weight space) is averaged half and half with gd4)
+edge-soup runs/gd4-30/best.pt /work/cand/gd5-30/run/best.pt --alpha 0.5 --out /work/cand/gd5-15/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh gd5-15 /work/cand/gd5-15/run/best.pt
+edge-eval fixtures --model /work/cand/gd5-15/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/gd5-15/eval-fixtures \
+  --no-progress > runs/candidates/gd5-15/eval-fixtures.txt
+edge-eval ../shared/crdld/val --transform grey --model /work/cand/gd5-15/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+  --out /work/cand/gd5-15/eval-val-grey --no-progress > runs/candidates/gd5-15/eval-val-grey.txt
+python3 runs/candidates/compare.py runs/candidates/gd4-30/suite/suite.json runs/candidates/gd5-15/suite/suite.json > runs/candidates/compare-gd5-15.txt
+# not shipped (docs/experiments.md): between gd4 and gd5-30 on every count (val 0.748, P 0.952; rendered 0.801, 6 off target, fixtures 0.752)
