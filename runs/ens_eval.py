@@ -16,6 +16,7 @@ import contextlib
 import io
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -49,11 +50,13 @@ def _score(caches: list[Path], weights: list[float] | None, threshold: float | N
     avg = sum(wk * z["masks"].astype(np.float32) for wk, z in zip(w, zs, strict=True))
     ens = dict(zs[0])
     ens["masks"] = avg.astype(np.float16)
-    tmp = Path("/tmp/ens_eval_avg.npz")
-    np.savez(tmp, **ens)
     for p, z in zip(caches, zs, strict=True):
         print(f"{p.stem:14s} t={float(z['threshold']):.2f} {_line(p, float(z['threshold']))}", flush=True)
-    print(f"{'ensemble':14s} t={thr:.2f} {_line(tmp, thr)}  ({' + '.join(f'{x:.2f} {p.stem}' for x, p in zip(w, caches, strict=True))})")
+    with tempfile.TemporaryDirectory() as td:
+        tmp = Path(td) / "ensemble.npz"
+        np.savez(tmp, **ens)
+        members = " + ".join(f"{x:.2f} {p.stem}" for x, p in zip(w, caches, strict=True))
+        print(f"{'ensemble':14s} t={thr:.2f} {_line(tmp, thr)}  ({members})")
 
 
 def _line(path: Path, thr: float) -> str:
