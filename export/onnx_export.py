@@ -37,14 +37,22 @@ INT8_NAME = "croprow_unet_int8.onnx"
 
 def export_fp32(ckpt_path: Path, out_path: Path) -> dict:
     """Checkpoint -> single-file fp32 ONNX with a dynamic batch axis. Returns checkpoint metadata."""
-    import torch
-
     from export.model import ProbabilityHead, UNetSpec, load_net
 
     net, ck = load_net(ckpt_path)
     spec = UNetSpec(**ck["spec"])
     model = ProbabilityHead(net).eval()
-    x = torch.zeros(2, 3, spec.input_size, spec.input_size)
+    export_module(model, spec.input_size, out_path)
+    return {"spec": ck["spec"], "epoch": ck["epoch"] + 1, "threshold": ck.get("threshold", 0.5),
+            "train_metrics": ck.get("metrics", {}), "loss": ck.get("loss"), "seed": ck.get("seed"), "model": model}
+
+
+def export_module(model, input_size: int, out_path: Path) -> None:
+    """A torch module taking (N, 3, S, S) images (S = ``input_size``) -> single-file fp32 ONNX, input
+    ``image``, output ``row_prob``, dynamic batch, opset ``OPSET``: what every exported model is."""
+    import torch
+
+    x = torch.zeros(2, 3, input_size, input_size)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
         # torch 2.13's own exporter copies its pytree specs through a deprecated LeafSpec check: not ours to act on
@@ -53,8 +61,6 @@ def export_fp32(ckpt_path: Path, out_path: Path) -> dict:
         torch.onnx.export(model, (x,), str(out_path), input_names=["image"], output_names=["row_prob"],
                           opset_version=OPSET, dynamo=True, external_data=False, verbose=False,
                           dynamic_shapes={"x": {0: torch.export.Dim("batch", min=1, max=64)}})
-    return {"spec": ck["spec"], "epoch": ck["epoch"] + 1, "threshold": ck.get("threshold", 0.5),
-            "train_metrics": ck.get("metrics", {}), "loss": ck.get("loss"), "seed": ck.get("seed"), "model": model}
 
 
 def check_against_torch(model, onnx_path: Path, images: list[np.ndarray]) -> float:

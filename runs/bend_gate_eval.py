@@ -12,8 +12,6 @@ rows bend by ``--sag`` px or more and ``--agree`` of those share one sign.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import sys
 from pathlib import Path
 
@@ -74,11 +72,7 @@ def main() -> int:
     ex._refine, ex._vanishing_point = _keep_refine, _gated_vp
     for p in a.caches:
         STATE["gated"] = 0
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            g = score(p, [], verbose=a.v)
-        if a.v:
-            print(buf.getvalue(), end="")
+        g = score(p, [], verbose=a.v, quiet=not a.v)
         print(f"{p.stem:8s} sag {a.sag} min_rows {a.min_rows} agree {a.agree}: {metrics_line(g)}  "
               f"gated {STATE['gated']}", flush=True)
     return 0

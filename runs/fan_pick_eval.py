@@ -7,8 +7,6 @@ fitted line has more mask strength along it (per-row choice), scored on cached m
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import sys
 from pathlib import Path
 
@@ -75,8 +73,7 @@ def main() -> int:
         ex._fan_rows = _patched
     for p in a.caches:
         STATS.update(fan=0, swapped=0)
-        with contextlib.redirect_stdout(io.StringIO()):
-            g = score(p, [])
+        g = score(p, [], quiet=True)
         print(f"{p.stem:8s} margin {a.margin} match {a.match} lower {a.lower} off {a.off}: {metrics_line(g)}  "
               f"fans {STATS['fan']} swapped {STATS['swapped']}", flush=True)
     return 0

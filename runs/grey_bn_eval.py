@@ -23,16 +23,17 @@ from export.train import evaluate
 def main() -> int:
     torch.set_num_threads(1)
     net = load_net(Path(sys.argv[1]))[0]
+    size = net.spec.input_size
     tr, tl = load_split(Path("../shared/crdld/train"))
     va, vl = load_split(Path("../shared/crdld/val"))
     vg = np.stack([greyscale(i) for i in va])
-    g0 = evaluate(net, vg, vl, 256, "bce_dice", 3.0)
+    g0 = evaluate(net, vg, vl, size, "bce_dice", 3.0)
     print(f"as trained: grey IoU {g0['val_iou']:.4f} (thr {g0['val_threshold']})", flush=True)
     for share in [float(x) for x in sys.argv[2:]]:
         n = copy.deepcopy(net)
-        recalibrate_bn(n, tr, tl, 512, AugmentSpec(out_size=256, grey=share), seed=0)
-        c = evaluate(n, va, vl, 256, "bce_dice", 3.0)
-        g = evaluate(n, vg, vl, 256, "bce_dice", 3.0)
+        recalibrate_bn(n, tr, tl, 512, AugmentSpec(out_size=size, grey=share), seed=0)
+        c = evaluate(n, va, vl, size, "bce_dice", 3.0)
+        g = evaluate(n, vg, vl, size, "bce_dice", 3.0)
         print(f"BN from {share:.0%} grey views: colour IoU {c['val_iou']:.4f} (thr {c['val_threshold']}), "
               f"grey IoU {g['val_iou']:.4f} (thr {g['val_threshold']})", flush=True)
     return 0

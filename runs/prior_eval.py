@@ -31,8 +31,12 @@ from lab.suite import apply_condition
 
 
 def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, transform: str = "none",
-          condition: str | None = None, oracle: bool = False) -> None:
+          condition: str | None = None, oracle: bool = False, model: Path | None = None) -> None:
+    """Masks of ``data_dir``'s images (the shipped model's, or ``model``'s) and their labels, with the
+    model's threshold, in ``out``."""
     cfg = Config()
+    if model is not None:
+        cfg.model.path = model
     cfg.tiling.mode = "tiles"
     pipe = Pipeline(cfg)
     s = 512
@@ -69,14 +73,15 @@ def cache(data_dir: Path, out: Path, limit: int | None, exg: bool = False, trans
         gts.append(np.packbits(gt))
         names.append(img_path.name)
     np.savez_compressed(out, masks=np.stack(masks), gts=np.stack(gts), no_rows=np.array(verdicts),
-                        names=np.array(names), frame_w=round(s * aspect), size=s)
+                        names=np.array(names), frame_w=round(s * aspect), size=s, threshold=pipe.threshold)
     print(f"{out}: {len(masks)} masks {masks[0].shape}")
 
 
 def score(path: Path, sets: list[str], verbose: bool = False,
-          factor: Callable[[np.ndarray], float] | None = None) -> dict:
-    """Aggregate metrics of the cached masks at the settings ``sets``; with ``factor``, each mask's rows are
-    found at the threshold times factor(mask) (the probability metrics stay at the threshold)."""
+          factor: Callable[[np.ndarray], float] | None = None, quiet: bool = False) -> dict:
+    """Aggregate metrics of the cached masks at the settings ``sets`` (``section.key=value``, e.g.
+    ``model.threshold=0.5``); with ``factor``, each mask's rows are found at the threshold times
+    factor(mask) (the probability metrics stay at the threshold); ``quiet``: no summary line."""
     z = np.load(path)
     cfg = Config()
     for kv in sets:
@@ -108,6 +113,8 @@ def score(path: Path, sets: list[str], verbose: bool = False,
         if verbose:
             print(i, z["names"][i], im.n_gt_rows, im.n_pred_rows, im.crda, im.row_precision, im.row_recall, im.centre_hit)
     agg = metrics.aggregate(res)
+    if quiet:
+        return agg
     print(f"{path.name} {' '.join(sets) or 'default'}: n {agg['n_images']} CRDA {agg['crda']:.3f} "
           f"P {agg['row_precision']:.3f} R {agg['row_recall']:.3f} hit {agg['centre_hit_rate']:.3f} "
           f"ang {agg['centre_angle_err_deg']:.2f} rows {1e3 * t_rows / len(res):.1f} ms/img")
@@ -132,13 +139,14 @@ def main() -> int:
     c.add_argument("--exg", action="store_true", help="cache the classical vegetation mask instead of the model's")
     c.add_argument("--oracle", action="store_true", help="cache the label itself as the mask (the row stage's ceiling)")
     c.add_argument("--condition", choices=sorted(CONDITIONS), help="a robustness-suite condition, as edge-suite applies it")
+    c.add_argument("--model", type=Path, help="an ONNX model with its card beside it (default: the shipped one)")
     sc = sub.add_parser("score")
     sc.add_argument("caches", type=Path, nargs="+")
     sc.add_argument("--set", nargs="*", default=[])
     sc.add_argument("-v", action="store_true")
     a = ap.parse_args()
     if a.cmd == "cache":
-        cache(a.data_dir, a.out, a.limit, a.exg, a.transform, a.condition, a.oracle)
+        cache(a.data_dir, a.out, a.limit, a.exg, a.transform, a.condition, a.oracle, a.model)
     else:
         for p in a.caches:
             score(p, a.set, a.v)

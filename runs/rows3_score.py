@@ -6,8 +6,6 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import sys
 from pathlib import Path
 
@@ -21,8 +19,7 @@ def main() -> int:
     ap.add_argument("--set", nargs="*", default=[])
     a = ap.parse_args()
     for p in a.caches:
-        with contextlib.redirect_stdout(io.StringIO()):
-            g = score(p, a.set)
+        g = score(p, a.set, quiet=True)
         f = {k: ("None" if g.get(k) is None else f"{g[k]:.4f}")
              for k in ("crda", "row_precision", "row_recall", "centre_hit_rate", "centre_angle_err_deg")}
         print(f"{p.stem:12s} {' '.join(a.set) or 'default':28s} CRDA {f['crda']} P {f['row_precision']} "

@@ -18,10 +18,10 @@ runs it in the whole pipeline.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +32,7 @@ from torch import nn
 
 from edge.inference import preprocess_into
 from export.model import ProbabilityHead, load_net
-from export.onnx_export import OPSET, calibration_views, quantize_int8
+from export.onnx_export import calibration_views, export_module, quantize_int8
 
 
 class _Stem(nn.Module):
@@ -68,19 +68,15 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=40)
     a = ap.parse_args()
     torch.set_num_threads(2)
-    base, ck = load_net(a.checkpoint)
-    lifted = _Stem(load_net(a.checkpoint)[0]).eval()
+    base = load_net(a.checkpoint)[0]
+    lifted = _Stem(copy.deepcopy(base)).eval()
     x = torch.rand(2, 3, 512, 512)
     with torch.no_grad():
         diff = float((lifted(x) - base(F.avg_pool2d(x, 2))).abs().max())
     print(f"lifted net vs the checkpoint on 2 x 2 block means: max |logit diff| {diff:.2e}")
     a.out.mkdir(parents=True, exist_ok=True)
     fp32, int8 = a.out / "croprow_unet_fp32.onnx", a.out / "croprow_unet_int8.onnx"
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", category=FutureWarning)
-        torch.onnx.export(ProbabilityHead(lifted).eval(), (x,), str(fp32), input_names=["image"],
-                          output_names=["row_prob"], opset_version=OPSET, dynamo=True, external_data=False,
-                          dynamic_shapes={"x": {0: torch.export.Dim("batch", min=1, max=64)}})
+    export_module(ProbabilityHead(lifted).eval(), 512, fp32)  # the project's exporter settings
     quantize_int8(fp32, int8, calibration_views(a.calib, 512, a.calib_n), 512)
     card = json.loads((a.shipped.parent / "model_card.json").read_text())
     card["name"] = "s2lift"
