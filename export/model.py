@@ -35,6 +35,7 @@ SPECS: dict[str, UNetSpec] = {
     "edge-ctx": UNetSpec(base=16, levels=4, input_size=256, context=3),
     "edge-ctx4": UNetSpec(base=16, levels=4, input_size=256, context=4),  # + dilation 16: the whole tile
     "edge-ctx4s": UNetSpec(base=16, levels=4, input_size=256, context=4, strips=1),  # + strip pooling
+    "wide-ctx4": UNetSpec(base=24, levels=4, input_size=256, context=4),  # a teacher: edge-ctx4 at 1.5x width
     "paper": UNetSpec(base=64, levels=5, input_size=512),
     "tiny": UNetSpec(base=8, levels=3, input_size=64),  # smoke tests only
 }
@@ -158,12 +159,14 @@ def _fresh_state(spec: UNetSpec, seed: int) -> dict[str, torch.Tensor]:
 
 
 def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec, seed: int = 0) -> dict[str, torch.Tensor]:
-    """Weights of a wider U-Net (``new.base >= old.base``, same levels) that computes exactly what
-    the old one computes: old channels keep their weights, new channels start random with zero
-    weights into every old channel (and into the head), so training grows them from a working net.
+    """Weights of a wider U-Net (``new.base >= old.base``, same levels and context layers) that computes
+    exactly what the old one computes: old channels keep their weights, new channels start random with
+    zero weights into every old channel (and into the head), so training grows them from a working net.
+    A context layer's new residual channels start as the identity (its last conv is zero there).
     """
-    if new.levels != old.levels or new.base < old.base:
-        raise ValueError(f"cannot widen {old} to {new}: same levels and a base at least as wide are needed")
+    if new.levels != old.levels or new.base < old.base or new.context != old.context or old.strips or new.strips:
+        raise ValueError(f"cannot widen {old} to {new}: same levels and context layers, no strip layers and a "
+                         "base at least as wide are needed")
     oc = [old.base * 2**i for i in range(old.levels)]
     nc = [new.base * 2**i for i in range(new.levels)]
     state = _fresh_state(new, seed)
@@ -188,6 +191,11 @@ def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec
 
     for i in range(old.levels):
         block(f"down.{i}", list(range(3 if i == 0 else oc[i - 1])), oc[i])
+    omid = max(oc[-1] // 2, 1)
+    for i in range(old.context):  # x + 1x1(ReLU(BN(dilated 3x3(x)))) at the bottleneck
+        put(f"context.{i}.body.0", list(range(oc[-1])), omid)
+        put_bn(f"context.{i}.body.1", omid)
+        put(f"context.{i}.body.3", list(range(omid)), oc[-1])
     for j, i in enumerate(reversed(range(old.levels - 1))):  # decoder input: cat(up(level i+1), skip i)
         block(f"dec.{j}", list(range(oc[i + 1])) + [nc[i + 1] + c for c in range(oc[i])], oc[i])
     put("head", list(range(oc[0])), 1)
@@ -199,16 +207,16 @@ def init_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec,
     as is for the same spec; widened (``widen_state``) for a wider base; context layers that ``new``
     adds (``new.context > old.context``) and strip-pooling layers (``new.strips > old.strips``) start as
     the identity (their last conv is zero).  Depth must match (the input size may differ: the net is
-    fully convolutional); a net with context or strip layers cannot be widened."""
+    fully convolutional); a net with strip layers cannot be widened."""
     if new.levels != old.levels or new.context < old.context or new.strips < old.strips:
         raise ValueError(f"cannot initialise {new} from {old}: the same levels and no fewer context or strip "
                          "layers are needed")
-    if new.base != old.base and (old.context or old.strips):
-        raise ValueError(f"cannot widen {old}: its context or strip layers would need widening too")
+    if new.base != old.base and old.strips:
+        raise ValueError(f"cannot widen {old}: its strip layers would need widening too")
     if new.base == old.base:
         body = dict(old_state)
     else:
-        body = widen_state(old_state, old, UNetSpec(new.base, new.levels, old.input_size), seed)
+        body = widen_state(old_state, old, UNetSpec(new.base, new.levels, old.input_size, context=old.context), seed)
     state = _fresh_state(new, seed)
     for k, v in body.items():
         if k not in state or state[k].shape != v.shape:

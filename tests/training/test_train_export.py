@@ -187,8 +187,16 @@ def test_context_layers_start_as_the_identity_then_train() -> None:
     assert b.context[0].body[3].weight.grad.abs().sum() > 0  # the zero conv gets a gradient
     with pytest.raises(ValueError, match="fewer context"):
         init_state(b.state_dict(), new, old)
+    # a net with context layers widens too (a wider teacher grown from the shipped edge-ctx4), the context
+    # layers' new channels starting as the identity; strip layers refuse to be widened
+    wider = UNetSpec(base=16, levels=3, input_size=64, context=3)
+    trained = _random_net(new)  # every context weight non-zero
+    c, _ = _same_function(trained, wider, init_state(trained.state_dict(), new, wider))
+    assert c.context[0].body[0].weight.shape[:2] == (32, 64)
     with pytest.raises(ValueError, match="cannot widen"):
-        init_state(b.state_dict(), new, UNetSpec(base=16, levels=3, input_size=64, context=2))
+        init_state(_random_net(UNetSpec(base=8, levels=3, input_size=64, context=1, strips=1)).state_dict(),
+                   UNetSpec(base=8, levels=3, input_size=64, context=1, strips=1),
+                   UNetSpec(base=12, levels=3, input_size=64, context=1, strips=1))
 
     # receptive field: a pixel change 28 px away from the centre reaches the centre output only with context
     def reach(net: UNet) -> float:
