@@ -25,12 +25,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-import onnxruntime as ort
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from edge.inference import preprocess_into
+from edge.inference import RowModel, preprocess_into
 from export.model import ProbabilityHead, load_net
 from export.onnx_export import calibration_views, export_module, quantize_int8
 
@@ -49,13 +48,6 @@ class _Stem(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(F.pixel_unshuffle(x, 2))
-
-
-def _session(path: Path) -> ort.InferenceSession:
-    so = ort.SessionOptions()
-    so.intra_op_num_threads, so.inter_op_num_threads = 2, 1
-    so.add_session_config_entry("session.intra_op.allow_spinning", "0")
-    return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
 
 
 def main() -> int:
@@ -81,8 +73,8 @@ def main() -> int:
     card = json.loads((a.shipped.parent / "model_card.json").read_text())
     card["name"] = "s2lift"
     (a.out / "model_card.json").write_text(json.dumps(card, indent=2))
-    sessions = [_session(a.shipped), _session(int8)]
-    sides = [s.get_inputs()[0].shape[2] for s in sessions]
+    models = [RowModel(a.shipped), RowModel(int8)]  # the runtime's session: 2 threads, no spinning
+    sessions, sides = [m.session for m in models], [m.input_size for m in models]
     tiles = list(np.random.default_rng(0).integers(0, 256, (2, 512, 512, 3), np.uint8))
     pre, run = [[], []], [[], []]
     for r in range(a.rounds + 2):
