@@ -90,6 +90,7 @@ class AugmentSpec:
     hard_sun: float = 0.0                             # p of sharp cast shadows / over-exposure / glare
     camera: float = 0.0                               # p of dusk, white balance, NIR-like, motion blur, low res, ...
     area_views: bool = False                          # area-average views that shrink their source (as run time); off: bilinear (the shipped lineage)
+    label_size: int | None = None                     # label side, px (None: out_size; half of it behind a fold stem)
 
 
 def label_rows(labs: np.ndarray) -> list[list[np.ndarray]]:
@@ -145,7 +146,12 @@ def _random_crop(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.ra
     mm = scale @ shift @ np.vstack([m, [0, 0, 1]])
     # without area_views: bilinear, aliased where it shrinks by more than 4/3 (the shipped lineage)
     img_o = _warp_shrunk(img, mm, s, *((s / cw, s / ch) if spec.area_views else (1.0, 1.0)))
-    lab_o = cv2.warpAffine(lab.astype(np.float32), mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+    ls = spec.label_size or s  # the label at its own side: the same crop, mapped to ls px
+    ml = mm
+    if ls != s:  # pixel centres: x' = (x + 0.5) k - 0.5, k = ls / s
+        k = ls / s
+        ml = np.array([[k, 0, 0.5 * k - 0.5], [0, k, 0.5 * k - 0.5]], np.float64) @ np.vstack([mm, [0.0, 0.0, 1.0]])
+    lab_o = cv2.warpAffine(lab.astype(np.float32), ml, (ls, ls), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     # keep thin lines alive when shrinking: a pixel counts as row when >= 1/4 covered
     return img_o, (lab_o >= 0.25).astype(np.uint8)
 
@@ -189,7 +195,8 @@ def _plant_size(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 def augment_geometry(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.Generator,
                      rows: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The scene part of one random view: another mount (with ``rows``), crop, aspect, rotation, flip and
-    plant size; image and label move together. Returns (out, out, 3) uint8 and (out, out) {0, 1}."""
+    plant size; image and label move together. Returns (out, out, 3) uint8 and (L, L) {0, 1}, L =
+    ``spec.label_size`` or out."""
     if spec.mount > 0 and rows is not None and len(rows) >= 2 and rng.random() < spec.mount:
         img, moved = warp_mount(img, rows, random_mount(rng), rng)
         lab = (draw_label(moved, (lab.shape[1], lab.shape[0])) > 127).astype(np.uint8)
@@ -243,7 +250,7 @@ def augment(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.
     cameras when their probabilities are set), drawing from ``rng`` in that order.
 
     img: (H, W, 3) BGR uint8; lab: (H, W) {0, 1}; rows: the label's row polylines (``label_rows``).
-    Returns (out, out, 3) uint8 and (out, out) {0, 1}.
+    Returns (out, out, 3) uint8 and (L, L) {0, 1}, L = ``spec.label_size`` or out.
     """
     img, lab = augment_geometry(img, lab, spec, rng, rows)
     return augment_appearance(img, spec, rng), lab

@@ -6,6 +6,7 @@ Input (N, 3, S, S) float32 from ``edge.inference.preprocess``; output (N, 1, S, 
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -23,6 +24,13 @@ class UNetSpec:
     input_size: int = 256
     context: int = 0  # dilated residual layers after the bottleneck (dilations 2, 4, 8, ...): wider receptive field
     strips: int = 0  # strip-pooling residual layers after those (whole-column and whole-row context)
+    fold: int = 0  # > 0: a learned 2 x 2 stride-2 stem with this many output planes reads the input_size px
+    #               image at full resolution; the U-Net behind it (and its output) is at input_size / 2
+
+    @property
+    def output_size(self) -> int:
+        """Side of the output mask, px: ``input_size``, or half of it behind a fold stem."""
+        return self.input_size // 2 if self.fold else self.input_size
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -36,8 +44,11 @@ SPECS: dict[str, UNetSpec] = {
     "edge-ctx4": UNetSpec(base=16, levels=4, input_size=256, context=4),  # + dilation 16: the whole tile
     "edge-ctx4s": UNetSpec(base=16, levels=4, input_size=256, context=4, strips=1),  # + strip pooling
     "wide-ctx4": UNetSpec(base=24, levels=4, input_size=256, context=4),  # a teacher: edge-ctx4 at 1.5x width
+    # edge-ctx4 behind a fold stem: it reads full-size 512 px tiles at the 256 px net's cost (issue 15)
+    "edge-ctx4f": UNetSpec(base=16, levels=4, input_size=512, context=4, fold=6),
     "paper": UNetSpec(base=64, levels=5, input_size=512),
     "tiny": UNetSpec(base=8, levels=3, input_size=64),  # smoke tests only
+    "tiny-fold": UNetSpec(base=8, levels=3, input_size=128, fold=4),  # smoke tests only
 }
 
 
@@ -97,13 +108,15 @@ class _Strips(nn.Module):
 class UNet(nn.Module):
     """Encoder of ``levels`` double-conv blocks (channels base * 2**i), max-pool down, ``context``
     dilated residual layers and ``strips`` strip-pooling layers at the bottleneck, bilinear up + concat
-    skip + double-conv, 1x1 conv to one logit channel."""
+    skip + double-conv, 1x1 conv to one logit channel; with ``fold``, a 2 x 2 stride-2 convolution to
+    ``fold`` planes in front (every input pixel is read; the net runs at half the input side)."""
 
     def __init__(self, spec: UNetSpec = SPECS["edge"]) -> None:
         super().__init__()
         self.spec = spec
         ch = [spec.base * 2**i for i in range(spec.levels)]
-        self.down = nn.ModuleList([_block(3, ch[0])] + [_block(ch[i - 1], ch[i]) for i in range(1, len(ch))])
+        self.fold = nn.Conv2d(3, spec.fold, 2, stride=2, bias=False) if spec.fold else None
+        self.down = nn.ModuleList([_block(spec.fold or 3, ch[0])] + [_block(ch[i - 1], ch[i]) for i in range(1, len(ch))])
         self.pool = nn.MaxPool2d(2)
         self.context = nn.Sequential(*[_Context(ch[-1], 2 ** (i + 1)) for i in range(spec.context)])
         self.strips = nn.Sequential(*[_Strips(ch[-1]) for _ in range(spec.strips)])
@@ -112,6 +125,8 @@ class UNet(nn.Module):
         self.head = nn.Conv2d(ch[0], 1, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.fold is not None:
+            x = self.fold(x)
         skips = []
         for i, blk in enumerate(self.down):
             x = blk(x if i == 0 else self.pool(x))
@@ -164,9 +179,10 @@ def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec
     zero weights into every old channel (and into the head), so training grows them from a working net.
     A context layer's new residual channels start as the identity (its last conv is zero there).
     """
-    if new.levels != old.levels or new.base < old.base or new.context != old.context or old.strips or new.strips:
-        raise ValueError(f"cannot widen {old} to {new}: same levels and context layers, no strip layers and a "
-                         "base at least as wide are needed")
+    if (new.levels != old.levels or new.base < old.base or new.context != old.context or old.strips or new.strips
+            or old.fold or new.fold):
+        raise ValueError(f"cannot widen {old} to {new}: same levels and context layers, no strip layers or fold "
+                         "stem and a base at least as wide are needed")
     oc = [old.base * 2**i for i in range(old.levels)]
     nc = [new.base * 2**i for i in range(new.levels)]
     state = _fresh_state(new, seed)
@@ -202,15 +218,41 @@ def widen_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec
     return state
 
 
+def fold_state(old_state: dict[str, torch.Tensor], planes: int, seed: int = 0) -> dict[str, torch.Tensor]:
+    """Weights for the same net behind a fold stem of ``planes`` (>= 3) planes that compute, on an image of
+    twice the side, exactly what the old net computes on its 2 x 2 block means (the runtime's area resize):
+    the stem's first 3 planes are the colour block means; the others start small and random, with zero
+    weight into the first convolution, so training can grow them into what the block means lose."""
+    state = {k: v.clone() for k, v in old_state.items()}
+    g = torch.Generator().manual_seed(seed)
+    fold = torch.randn(planes, 3, 2, 2, generator=g) * 0.1
+    fold[:3] = 0.0
+    for c in range(3):
+        fold[c, c] = 0.25
+    state["fold.weight"] = fold
+    w = old_state["down.0.0.weight"]
+    first = torch.zeros(w.shape[0], planes, *w.shape[2:], dtype=w.dtype)
+    first[:, :3] = w
+    state["down.0.0.weight"] = first
+    return state
+
+
 def init_state(old_state: dict[str, torch.Tensor], old: UNetSpec, new: UNetSpec, seed: int = 0) -> dict[str, torch.Tensor]:
     """Weights for ``new`` from a trained ``old`` net that compute exactly what the old one computes:
-    as is for the same spec; widened (``widen_state``) for a wider base; context layers that ``new``
+    as is for the same spec; widened (``widen_state``) for a wider base; behind a fold stem (``fold_state``:
+    on twice the input side, the same function of the block means) when ``new`` adds one; context layers that ``new``
     adds (``new.context > old.context``) and strip-pooling layers (``new.strips > old.strips``) start as
     the identity (their last conv is zero).  Depth must match (the input size may differ: the net is
     fully convolutional); a net with strip layers cannot be widened."""
     if new.levels != old.levels or new.context < old.context or new.strips < old.strips:
         raise ValueError(f"cannot initialise {new} from {old}: the same levels and no fewer context or strip "
                          "layers are needed")
+    if old.fold != new.fold and (old.fold or new.fold < 3 or new.base != old.base):
+        raise ValueError(f"cannot initialise {new} from {old}: a fold stem is added (at least 3 planes, the same "
+                         "base) to a net without one, or kept as it is")
+    if new.fold and not old.fold:
+        old_state = fold_state(old_state, new.fold, seed)
+        old = dataclasses.replace(old, input_size=2 * old.input_size, fold=new.fold)
     if new.base != old.base and old.strips:
         raise ValueError(f"cannot widen {old}: its strip layers would need widening too")
     if new.base == old.base:

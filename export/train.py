@@ -92,7 +92,8 @@ def _to_tensor(imgs: list[np.ndarray], size: int) -> torch.Tensor:
 @torch.no_grad()
 def evaluate(net: UNet, imgs: np.ndarray, labs: np.ndarray, size: int, loss: str, pos_weight: float,
              batch: int = 16) -> dict:
-    """Val loss, hard pixel accuracy and IoU at several thresholds (whole image resized to the input)."""
+    """Val loss, hard pixel accuracy and IoU at several thresholds (whole image resized to the input, the
+    label to the output)."""
     net.eval()
     thresholds = np.array([0.3, 0.4, 0.5, 0.6, 0.7])
     inter = np.zeros(len(thresholds))
@@ -101,7 +102,10 @@ def evaluate(net: UNet, imgs: np.ndarray, labs: np.ndarray, size: int, loss: str
     total_px = 0
     losses = []
     for i in range(0, len(imgs), batch):
-        views = [eval_view(im, lb, size) for im, lb in zip(imgs[i:i + batch], labs[i:i + batch], strict=True)]
+        pairs = list(zip(imgs[i:i + batch], labs[i:i + batch], strict=True))
+        views = [eval_view(im, lb, size) for im, lb in pairs]
+        if net.spec.output_size != size:  # behind a fold stem: the label at the output's side
+            views = [(v[0], eval_view(im, lb, net.spec.output_size)[1]) for v, (im, lb) in zip(views, pairs, strict=True)]
         x = _to_tensor([v[0] for v in views], size)
         y = torch.from_numpy(np.stack([v[1] for v in views])[:, None].astype(np.float32))
         logits = net(x)
@@ -225,9 +229,9 @@ def main(argv: list[str] | None = None) -> int:
         except CHECKPOINT_ERRORS as e:
             print(f"edge-train: --teacher {args.teacher}: {e}", file=sys.stderr)
             return 2
-        if teacher.spec.input_size != size:
-            print(f"edge-train: --teacher {args.teacher}: input size {teacher.spec.input_size} px, the net's is {size}",
-                  file=sys.stderr)
+        if teacher.spec.output_size != spec.output_size:
+            print(f"edge-train: --teacher {args.teacher}: output size {teacher.spec.output_size} px, the net's is "
+                  f"{spec.output_size}", file=sys.stderr)
             return 2
         for p in teacher.parameters():
             p.requires_grad_(False)
@@ -272,14 +276,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1}"
                   + ("" if init_spec.base == spec.base else f", widened from base {init_spec.base} to {spec.base}")
                   + _layers_added(spec.context - init_spec.context)
-                  + _layers_added(spec.strips - init_spec.strips, "strip-pooling") + ")",
+                  + _layers_added(spec.strips - init_spec.strips, "strip-pooling")
+                  + (f", behind a {spec.fold}-plane fold stem" if spec.fold and not init_spec.fold else "") + ")",
                   file=sys.stderr)
         (args.out / "args.json").write_text(json.dumps({**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                                                         "extra": [str(e) for e in args.extra], "extra_images": n_extra,
                                                         "extra_per_epoch": per_epoch_extra,
                                                         "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
-    aug = AugmentSpec(out_size=size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera,
+    aug = AugmentSpec(out_size=size, label_size=spec.output_size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera,
                       area_views=args.area_views)
     if args.crop_aspect is not None:
         aug = dataclasses.replace(aug, crop_aspect=tuple(args.crop_aspect))
@@ -312,7 +317,8 @@ def main(argv: list[str] | None = None) -> int:
             loss = loss_fn(logits, y, args.loss, args.pos_weight)
             if teacher is not None:
                 with torch.no_grad():
-                    target = torch.sigmoid(teacher(_to_tensor([im for im, _ in scenes], size)))
+                    # the teacher sees the scene at its own input size (area-resized, as the runtime would)
+                    target = torch.sigmoid(teacher(_to_tensor([im for im, _ in scenes], teacher.spec.input_size)))
                 # plain BCE: its minimum is the teacher's probability itself (calibration and threshold carry over)
                 loss = (1 - args.distill) * loss + args.distill * F.binary_cross_entropy_with_logits(logits, target)
             opt.zero_grad(set_to_none=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -23,6 +24,16 @@ def test_augment_keeps_label_aligned_and_sized(data: Path) -> None:
         assert im.shape == (128, 128, 3) and im.dtype == np.uint8
         assert lb.shape == (128, 128) and set(np.unique(lb)) <= {0, 1}
         assert 0.005 < lb.mean() < 0.3  # the thin lines survive crops and resizes
+    # a label at half the view's side (a fold stem's output): the same crop, the same lines
+    for seed in range(5):
+        im, lb = augment(imgs[0], labs[0], AugmentSpec(out_size=128), np.random.default_rng(seed))
+        im2, half = augment(imgs[0], labs[0], AugmentSpec(out_size=128, label_size=64), np.random.default_rng(seed))
+        assert np.array_equal(im, im2) and half.shape == (64, 64)
+        down = cv2.resize(lb.astype(np.float32), (64, 64), interpolation=cv2.INTER_AREA)
+        assert 0.7 < half.sum() / (lb.sum() / 4) < 1.3
+        fit = {(dy, dx): np.corrcoef(np.roll(down, (dy, dx), (0, 1)).ravel(), half.ravel())[0, 1]
+               for dy in (-1, 0, 1) for dx in (-1, 0, 1)}
+        assert max(fit, key=fit.get) == (0, 0) and fit[(0, 0)] > 0.8  # aligned to the pixel, not shifted
 
 
 @pytest.mark.parametrize("loss", train.LOSSES)
@@ -246,6 +257,52 @@ def test_strip_pooling_starts_as_the_identity_sees_whole_columns_and_exports(tmp
     with torch.no_grad():
         want = ProbabilityHead(c).eval()(xs).numpy()
     assert np.abs(sess.run(None, {"image": xs.numpy()})[0] - want).max() < 1e-4
+
+
+def test_fold_stem_starts_as_the_net_on_block_means_then_trains_and_runs(data: Path, tmp_path: Path) -> None:
+    """A fold stem (edge-ctx4f: a learned 2 x 2 stride-2 conv in front) added to a trained net computes, on an
+    image of twice the side, exactly what the net computes on its 2 x 2 block means (the runtime's area
+    resize); its extra planes get a gradient; edge-train fine-tunes it from a plain checkpoint with labels at
+    the half-size output (and a plain teacher at its own input size); the export runs in the runtime, which
+    reads the tile at the model's input size and returns masks at the output's."""
+    import torch.nn.functional as F
+
+    from edge.inference import RowModel
+    from export.model import UNetSpec, fold_state, init_state
+
+    old, new = UNetSpec(base=8, levels=3, input_size=64), UNetSpec(base=8, levels=3, input_size=128, fold=4)
+    a = _random_net(old)
+    b = UNet(new)
+    b.load_state_dict(init_state(a.state_dict(), old, new, seed=5))
+    b.eval()
+    x = torch.rand(2, 3, 128, 128)
+    with torch.no_grad():
+        assert torch.allclose(b(x), a(F.avg_pool2d(x, 2)), atol=1e-5)
+    assert new.output_size == 64 and old.output_size == 64
+    assert torch.equal(fold_state(a.state_dict(), 4, 5)["fold.weight"], fold_state(a.state_dict(), 4, 5)["fold.weight"])
+    b.train()
+    b(x).square().mean().backward()
+    assert b.down[0][0].weight.grad[:, 3:].abs().sum() > 0  # the zero weights from the extra planes train
+    for bad in (UNetSpec(base=8, levels=3, input_size=128, fold=2), UNetSpec(base=12, levels=3, input_size=128, fold=4)):
+        with pytest.raises(ValueError, match="fold stem"):
+            init_state(a.state_dict(), old, bad)
+    with pytest.raises(ValueError, match="fold stem"):
+        init_state(b.state_dict(), new, old)  # a stem is never taken away
+
+    base = ["--data", str(data), "--batch", "4", "--no-progress", "--epochs", "1", "--steps-per-epoch", "2"]
+    assert train.main([*base, "--spec", "tiny", "--out", str(tmp_path / "plain")]) == 0
+    plain = tmp_path / "plain" / "best.pt"
+    assert train.main([*base, "--spec", "tiny-fold", "--out", str(tmp_path / "fold"), "--init", str(plain),
+                       "--teacher", str(plain), "--distill", "0.5"]) == 0
+    log = json.loads((tmp_path / "fold" / "log.jsonl").read_text().splitlines()[0])
+    assert np.isfinite(log["val_loss"]) and 0.0 <= log["val_iou"] <= 1.0
+    models = tmp_path / "models"
+    assert onnx_export.main([str(tmp_path / "fold" / "best.pt"), "--out", str(models), "--calib",
+                             str(data / "train" / "image"), "--calib-n", "4", "--val", str(data / "val")]) == 0
+    m = RowModel(models / onnx_export.INT8_NAME)
+    assert m.input_size == 128
+    p = m.predict(np.zeros((2, 200, 200, 3), np.uint8))
+    assert p.shape == (2, 64, 64) and float(p.min()) >= 0.0 and float(p.max()) <= 1.0
 
 
 def test_centre_target_peaks_on_the_label_centre_line() -> None:
