@@ -44,8 +44,9 @@ SPECS: dict[str, UNetSpec] = {
     "edge-ctx4": UNetSpec(base=16, levels=4, input_size=256, context=4),  # + dilation 16: the whole tile
     "edge-ctx4s": UNetSpec(base=16, levels=4, input_size=256, context=4, strips=1),  # + strip pooling
     "wide-ctx4": UNetSpec(base=24, levels=4, input_size=256, context=4),  # a teacher: edge-ctx4 at 1.5x width
-    # edge-ctx4 behind a fold stem: it reads full-size 512 px tiles at the 256 px net's cost (issue 15)
-    "edge-ctx4f": UNetSpec(base=16, levels=4, input_size=512, context=4, fold=6),
+    # edge-ctx4 behind a fold stem of 4 planes (the colour block means + 1 learned): it reads full-size 512 px
+    # tiles at the 256 px net's INT8 session cost (measured 1.00x; 6 planes: 1.07-1.10x; issue 15 item 4)
+    "edge-ctx4f": UNetSpec(base=16, levels=4, input_size=512, context=4, fold=4),
     "paper": UNetSpec(base=64, levels=5, input_size=512),
     "tiny": UNetSpec(base=8, levels=3, input_size=64),  # smoke tests only
     "tiny-fold": UNetSpec(base=8, levels=3, input_size=128, fold=4),  # smoke tests only
