@@ -183,3 +183,32 @@ edge-eval ../shared/crdld/val --transform grey --model /work/cand/gd5-15/models/
   --out /work/cand/gd5-15/eval-val-grey --no-progress > runs/candidates/gd5-15/eval-val-grey.txt
 python3 runs/candidates/compare.py runs/candidates/gd4-30/suite/suite.json runs/candidates/gd5-15/suite/suite.json > runs/candidates/compare-gd5-15.txt
 # not shipped (docs/experiments.md): between gd4 and gd5-30 on every count (val 0.748, P 0.952; rendered 0.801, 6 off target, fixtures 0.752)
+
+# round 14 (2026-12-21, twenty-fourth session, the AVX-512 VNNI CPU): the fold stem (runs/fold1/COMMAND.txt: dist5's recipe,
+# the net reading 512 px tiles through a 4-plane 2 x 2 stride-2 stem), alone and averaged back into gd4 as dist5 was
+# (gd4 lifted to the stem as fold1 started: edge-soup's init_state with fold1's seed); the shipped gd4 rescored on this
+# CPU for the comparison (runs/s24/score_gd4.sh -> runs/s24/gd4)
+bash runs/candidates/score.sh fold1 runs/fold1/last.pt
+edge-soup runs/gd4-30/best.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/gf-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh gf-30 /work/cand/gf-30/run/best.pt
+for n in fold1 gf-30; do
+  edge-eval fixtures --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/$n/eval-fixtures \
+    --no-progress > runs/candidates/$n/eval-fixtures.txt
+  edge-eval ../shared/crdld/val --transform grey --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+    --out /work/cand/$n/eval-val-grey --no-progress > runs/candidates/$n/eval-val-grey.txt
+done
+python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/fold1/suite/suite.json runs/candidates/gf-30/suite/suite.json > runs/candidates/compare-fold1.txt
+
+# round 15 (2026-12-21, twenty-fourth session, the same CPU): the control of round 14, dist5's recipe rerun without the stem
+# (runs/dist5r/COMMAND.txt), alone and averaged into gd4 as fold1 was
+bash runs/candidates/score.sh dist5r runs/dist5r/last.pt
+edge-soup runs/gd4-30/best.pt runs/dist5r/last.pt --alpha 0.3 --out /work/cand/gd5r-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh gd5r-30 /work/cand/gd5r-30/run/best.pt
+for n in dist5r gd5r-30; do
+  edge-eval fixtures --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/$n/eval-fixtures \
+    --no-progress > runs/candidates/$n/eval-fixtures.txt
+  edge-eval ../shared/crdld/val --transform grey --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+    --out /work/cand/$n/eval-val-grey --no-progress > runs/candidates/$n/eval-val-grey.txt
+done
+python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/dist5r/suite/suite.json runs/candidates/fold1/suite/suite.json \
+  runs/candidates/gd5r-30/suite/suite.json runs/candidates/gf-30/suite/suite.json > runs/candidates/compare-fold1-control.txt
