@@ -1,7 +1,8 @@
 """The row-mask U-Net (Ronneberger et al. 2015, as used by de Silva et al. 2022).
 
 Input (N, 3, S, S) float32 from ``edge.inference.preprocess``; output (N, 1, S, S) logits
-(``UNet.forward``) or probabilities (``ProbabilityHead``, what is exported to ONNX).
+(``UNet.forward``) or probabilities (``ProbabilityHead``, what is exported to ONNX), (N, 1, S/2, S/2)
+behind a fold stem (``UNetSpec.fold``).
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ from export.data import AugmentSpec, augment_appearance, augment_geometry, eval_
 from export.model import CHECKPOINT_ERRORS, SPECS, UNet, UNetSpec, count_parameters, init_state, load_net
 
 LOSSES = ("bce", "focal", "bce_dice", "centre")
-CENTRE_SIGMA_PX = 1.5  # ``centre`` loss: width of the soft target around the label's centre lines, px at the input size
+CENTRE_SIGMA_PX = 1.5  # ``centre`` loss: width of the soft target around the label's centre lines, px at the output size
 
 
 def centre_target(target: torch.Tensor, sigma: float = CENTRE_SIGMA_PX) -> torch.Tensor:
