@@ -212,3 +212,28 @@ for n in dist5r gd5r-30; do
 done
 python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/dist5r/suite/suite.json runs/candidates/fold1/suite/suite.json \
   runs/candidates/gd5r-30/suite/suite.json runs/candidates/gf-30/suite/suite.json > runs/candidates/compare-fold1-control.txt
+
+# round 16 (2026-12-21, twenty-fourth session, the same CPU): the fold stem with the renders in the mix (runs/fold2/COMMAND.txt:
+# dist3's recipe from gd4), alone and averaged into gd4
+bash runs/candidates/score.sh fold2 runs/fold2/last.pt
+edge-soup runs/gd4-30/best.pt runs/fold2/last.pt --alpha 0.3 --out /work/cand/gf2-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh gf2-30 /work/cand/gf2-30/run/best.pt
+for n in fold2 gf2-30; do
+  edge-eval fixtures --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/$n/eval-fixtures \
+    --no-progress > runs/candidates/$n/eval-fixtures.txt
+  edge-eval ../shared/crdld/val --transform grey --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+    --out /work/cand/$n/eval-val-grey --no-progress > runs/candidates/$n/eval-val-grey.txt
+done
+python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/fold1/suite/suite.json runs/candidates/fold2/suite/suite.json \
+  runs/candidates/gf-30/suite/suite.json runs/candidates/gf2-30/suite/suite.json > runs/candidates/compare-fold2.txt
+
+# round 17 (2026-12-21, twenty-fourth session, the same CPU): gd4's recipe (0.7 a render-mix parent + 0.3 a real-image
+# distillation) with the two fold-stem nets as the parents: 0.7 fold2 + 0.3 fold1
+edge-soup runs/fold2/last.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/ff-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh ff-30 /work/cand/ff-30/run/best.pt
+edge-eval fixtures --model /work/cand/ff-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/ff-30/eval-fixtures \
+  --no-progress > runs/candidates/ff-30/eval-fixtures.txt
+edge-eval ../shared/crdld/val --transform grey --model /work/cand/ff-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
+  --out /work/cand/ff-30/eval-val-grey --no-progress > runs/candidates/ff-30/eval-val-grey.txt
+python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/fold2/suite/suite.json runs/candidates/ff-30/suite/suite.json \
+  > runs/candidates/compare-ff.txt
