@@ -101,6 +101,11 @@ def label_rows(labs: np.ndarray) -> list[list[np.ndarray]]:
     return [[r.points for r in gt_rows_from_label(lab)] for lab in labs]
 
 
+def _pixel_scale(kx: float, ky: float) -> np.ndarray:
+    """3 x 3 map of an image resized by (kx, ky), pixel centres kept: x' = (x + 0.5) kx - 0.5."""
+    return np.array([[kx, 0, 0.5 * kx - 0.5], [0, ky, 0.5 * ky - 0.5], [0, 0, 1]], np.float64)
+
+
 def _warp_shrunk(img: np.ndarray, mm: np.ndarray, s: int, kx: float = 1.0, ky: float = 1.0) -> np.ndarray:
     """``img`` through the affine map ``mm`` (2 x 3, source px -> output px) into an s x s view, area
     averaged where the view shrinks the source as the runtime's frames are (kx, ky: output px per
@@ -118,8 +123,7 @@ def _warp_shrunk(img: np.ndarray, mm: np.ndarray, s: int, kx: float = 1.0, ky: f
     if scale_interpolation(w, h, rw, rh) == cv2.INTER_AREA:
         fx, fy = rw / w, rh / h
         img = cv2.resize(img, (rw, rh), interpolation=cv2.INTER_AREA)
-        to_small = np.array([[fx, 0, 0.5 * fx - 0.5], [0, fy, 0.5 * fy - 0.5], [0, 0, 1]], np.float64)
-        mm = (np.vstack([mm, [0.0, 0.0, 1.0]]) @ np.linalg.inv(to_small))[:2]
+        mm = (np.vstack([mm, [0.0, 0.0, 1.0]]) @ np.linalg.inv(_pixel_scale(fx, fy)))[:2]
     return cv2.warpAffine(img, mm, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
 
 
@@ -147,10 +151,7 @@ def _random_crop(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.ra
     # without area_views: bilinear, aliased where it shrinks by more than 4/3 (the shipped lineage)
     img_o = _warp_shrunk(img, mm, s, *((s / cw, s / ch) if spec.area_views else (1.0, 1.0)))
     ls = spec.label_size or s  # the label at its own side: the same crop, mapped to ls px
-    ml = mm
-    if ls != s:  # pixel centres: x' = (x + 0.5) k - 0.5, k = ls / s
-        k = ls / s
-        ml = np.array([[k, 0, 0.5 * k - 0.5], [0, k, 0.5 * k - 0.5]], np.float64) @ np.vstack([mm, [0.0, 0.0, 1.0]])
+    ml = mm if ls == s else (_pixel_scale(ls / s, ls / s) @ np.vstack([mm, [0.0, 0.0, 1.0]]))[:2]
     lab_o = cv2.warpAffine(lab.astype(np.float32), ml, (ls, ls), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     # keep thin lines alive when shrinking: a pixel counts as row when >= 1/4 covered
     return img_o, (lab_o >= 0.25).astype(np.uint8)
@@ -256,8 +257,10 @@ def augment(img: np.ndarray, lab: np.ndarray, spec: AugmentSpec, rng: np.random.
     return augment_appearance(img, spec, rng), lab
 
 
-def eval_view(img: np.ndarray, lab: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """Deterministic view for validation: the whole image resized to the model input."""
+def eval_view(img: np.ndarray, lab: np.ndarray, size: int, label_size: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Deterministic view for validation: the whole image resized to the model input, the label to
+    ``label_size`` (default ``size``; the output side behind a fold stem)."""
     im = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
-    lb = cv2.resize(lab.astype(np.float32), (size, size), interpolation=cv2.INTER_AREA)
+    ls = label_size or size
+    lb = cv2.resize(lab.astype(np.float32), (ls, ls), interpolation=cv2.INTER_AREA)
     return im, (lb >= 0.25).astype(np.uint8)

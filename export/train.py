@@ -102,10 +102,8 @@ def evaluate(net: UNet, imgs: np.ndarray, labs: np.ndarray, size: int, loss: str
     total_px = 0
     losses = []
     for i in range(0, len(imgs), batch):
-        pairs = list(zip(imgs[i:i + batch], labs[i:i + batch], strict=True))
-        views = [eval_view(im, lb, size) for im, lb in pairs]
-        if net.spec.output_size != size:  # behind a fold stem: the label at the output's side
-            views = [(v[0], eval_view(im, lb, net.spec.output_size)[1]) for v, (im, lb) in zip(views, pairs, strict=True)]
+        views = [eval_view(im, lb, size, net.spec.output_size)
+                 for im, lb in zip(imgs[i:i + batch], labs[i:i + batch], strict=True)]
         x = _to_tensor([v[0] for v in views], size)
         y = torch.from_numpy(np.stack([v[1] for v in views])[:, None].astype(np.float32))
         logits = net(x)
