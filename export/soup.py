@@ -13,7 +13,10 @@ Batch-norm running statistics do not interpolate like weights (the mean of two n
 statistics is not the statistics of the mean net), so ``--recalib N`` re-estimates them: N augmented
 training views (``export.data.augment``, as edge-train draws them, from ``--data``'s train split and the
 ``--extra`` folders in proportion) run through the averaged net in train mode without gradients, with a
-cumulative average (``torch.optim.swa_utils.update_bn``). Only the BN buffers change.
+cumulative average (``torch.optim.swa_utils.update_bn``). Only the BN buffers change. Which views matter:
+the statistics follow the views, so ``--extra-share`` (the share drawn from the ``--extra`` folders) and
+``--grey``, ``--mount``, ``--hard-sun`` and ``--camera`` (as edge-train's) let them match what the parents
+were trained on; ``--recalib 0`` keeps the parents' running statistics, averaged with the weights.
 
 When B's net has layers that A's lacks (B was fine-tuned from A with context or strip-pooling layers added
 as the identity, ``edge-train --init A --spec ...``), A is first lifted to B's architecture exactly as that
@@ -66,12 +69,16 @@ def average_states(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor], alpha
 
 
 def recalibrate_bn(net: UNet, imgs: np.ndarray, labs: np.ndarray, n: int, spec: AugmentSpec, seed: int,
-                   batch: int = 16) -> int:
+                   batch: int = 16, p: np.ndarray | None = None) -> int:
     """Re-estimate every BatchNorm's running mean/var from ``n`` augmented views (torch's
-    ``swa_utils.update_bn``: statistics reset, then a cumulative average); returns the views used."""
+    ``swa_utils.update_bn``: statistics reset, then a cumulative average); returns the views used.
+    ``p``: each image's probability of being drawn (default: uniform, without replacement when n fits)."""
     rng = np.random.default_rng([seed, 7])
     rows = label_rows(labs) if spec.mount > 0 else None
-    idx = rng.choice(len(imgs), size=n, replace=n > len(imgs))
+    if p is None:
+        idx = rng.choice(len(imgs), size=n, replace=n > len(imgs))
+    else:
+        idx = rng.choice(len(imgs), size=n, replace=True, p=p / p.sum())
 
     def batches():
         for i in range(0, n, batch):
@@ -100,12 +107,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--extra", type=Path, action="append", default=[], help="more labelled folders for BN views")
     ap.add_argument("--recalib", type=int, default=512, help="augmented views for BN statistics (0: keep averaged)")
     ap.add_argument("--grey", type=float, default=0.3, help="greyscale share of the BN views (as edge-train --grey)")
+    ap.add_argument("--mount", type=float, default=AugmentSpec.mount,
+                    help="share of BN views from another camera mount (as edge-train --mount)")
+    ap.add_argument("--hard-sun", type=float, default=AugmentSpec.hard_sun,
+                    help="share of BN views in hard sun (as edge-train --hard-sun)")
+    ap.add_argument("--camera", type=float, default=AugmentSpec.camera,
+                    help="share of BN views from other cameras and light (as edge-train --camera)")
+    ap.add_argument("--extra-share", type=float, default=None,
+                    help="share of the BN views drawn from the --extra folders (default: in proportion to their images)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--note", default="")
     args = ap.parse_args(argv)
     if not 0.0 <= args.alpha <= 1.0:
         print(f"edge-soup: --alpha {args.alpha}: must be in [0, 1]", file=sys.stderr)
+        return 2
+    for flag in ("grey", "mount", "hard_sun", "camera"):
+        if not 0.0 <= getattr(args, flag) <= 1.0:
+            print(f"edge-soup: --{flag.replace('_', '-')} {getattr(args, flag)}: must be in [0, 1]", file=sys.stderr)
+            return 2
+    if args.extra_share is not None and (not 0.0 <= args.extra_share < 1.0 or not args.extra):
+        print("edge-soup: --extra-share must be in [0, 1) and needs --extra folders", file=sys.stderr)
         return 2
     torch.set_num_threads(args.threads)
     t0 = time.time()
@@ -127,6 +149,7 @@ def main(argv: list[str] | None = None) -> int:
                                  f"{cks['b']['spec']} ({e})") from e
         state = average_states(cks["a"]["model"], cks["b"]["model"], args.alpha)
         tr_imgs, tr_labs = load_split(args.data / "train")
+        n_main = len(tr_imgs)
         for extra in args.extra:
             ei, el = load_split(extra)
             tr_imgs, tr_labs = np.concatenate([tr_imgs, ei]), np.concatenate([tr_labs, el])
@@ -136,8 +159,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     net = UNet(spec).to(memory_format=torch.channels_last)
     net.load_state_dict(state)
-    aug = AugmentSpec(out_size=spec.input_size, grey=args.grey)
-    used = recalibrate_bn(net, tr_imgs, tr_labs, args.recalib, aug, args.seed) if args.recalib > 0 else 0
+    aug = AugmentSpec(out_size=spec.input_size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun,
+                      camera=args.camera)
+    weights = None
+    if args.extra_share is not None and len(tr_imgs) > n_main:
+        weights = np.where(np.arange(len(tr_imgs)) < n_main, (1 - args.extra_share) / n_main,
+                           args.extra_share / (len(tr_imgs) - n_main))
+    used = recalibrate_bn(net, tr_imgs, tr_labs, args.recalib, aug, args.seed, p=weights) if args.recalib > 0 else 0
     metrics = evaluate(net, va_imgs, va_labs, spec.input_size, cks["b"].get("loss", "bce_dice"), 3.0)
     rec = {"epoch": 1, "train_loss": None, **metrics, "lr": 0.0, "seconds": round(time.time() - t0, 1)}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -147,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
                                             "recalib_views": used, "a_lifted": lifted}}, args.out / "best.pt")
     (args.out / "args.json").write_text(json.dumps({
         "soup_of": [str(args.a), str(args.b)], "alpha": args.alpha, "recalib": used, "grey": args.grey,
+        "mount": args.mount, "hard_sun": args.hard_sun, "camera": args.camera, "extra_share": args.extra_share,
         "data": str(args.data), "extra": [str(e) for e in args.extra], "seed": args.seed, "init": str(args.b),
         "note": args.note or f"weight average (1 - {args.alpha}) x {args.a} + {args.alpha} x {args.b}, BN re-estimated "
                              f"on {used} augmented training views",

@@ -237,3 +237,17 @@ edge-eval ../shared/crdld/val --transform grey --model /work/cand/ff-30/models/c
   --out /work/cand/ff-30/eval-val-grey --no-progress > runs/candidates/ff-30/eval-val-grey.txt
 python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/fold2/suite/suite.json runs/candidates/ff-30/suite/suite.json \
   > runs/candidates/compare-ff.txt
+
+# round 18 (2026-12-21, twenty-fifth session, the same 2-core AVX-512 VNNI VM): the weight averages' BN statistics.
+# score.sh now also scores the fixtures and greyscale val, and takes an exported model (--onnx) for the same-CPU
+# baseline. First the greyscale drop of the averages (gf-30 0.547 against gd4 0.581, fold1 0.605):
+# runs/s25/soup_bn.sh remakes gf-30 with BN kept averaged (avg) and re-estimated on 50 % greyscale views (grey50).
+for v in avg grey50; do bash runs/s25/soup_bn.sh $v; done
+# then the shipped gd4's own weights (0.7 g12 + 0.3 dist4 = 0.35 gen1 + 0.35 gen2 + 0.3 dist4) with the parents'
+# BN statistics averaged instead of re-estimated (gd4-avg), beside the shipped model rescored by the same script
+edge-soup runs/gen1/final.pt runs/gen2/final.pt --alpha 0.5 --out /work/cand/g12-avg/run --data ../shared/crdld --recalib 0
+edge-soup /work/cand/g12-avg/run/best.pt runs/dist4/final.pt --alpha 0.3 --out /work/cand/gd4-avg/run --data ../shared/crdld --recalib 0
+bash runs/candidates/score.sh gd4-avg /work/cand/gd4-avg/run/best.pt
+bash runs/candidates/score.sh gd4-s25 --onnx edge/models/croprow_unet_int8.onnx
+# and re-estimated from views drawn as the parents were trained (edge-soup --extra-share, --mount, --hard-sun, --camera)
+for v in rA rB s1 s2; do bash runs/s25/bn_recipes.sh $v; done

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch", reason="the train extra (torch) is not installed")
@@ -96,6 +97,34 @@ def test_a_fine_tune_that_added_layers_is_averaged_with_its_parent_lifted(two_ru
             assert all(torch.equal(ck["model"][k], want[k]) for k in want)
 
 
+def test_bn_views_are_drawn_by_the_extra_share_with_the_training_augmentation(two_runs, tmp_path: Path) -> None:
+    """--extra-share sets where the BN views come from (here: all from black frames, or none), and the
+    augmentation flags are the ones the views are drawn with (recorded in args.json)."""
+    from export.data import AugmentSpec, load_split
+
+    root, a, b = two_runs
+    ck = torch.load(b, weights_only=False)
+    imgs, labs = load_split(root / "crdld" / "train")
+    black = np.zeros_like(imgs)
+    pool, pool_labs = np.concatenate([imgs, black]), np.concatenate([labs, labs])
+    first_mean = next(k for k in ck["model"] if k.endswith("running_mean"))
+    means = {}
+    for name, p in (("fields", np.r_[np.ones(len(imgs)), np.zeros(len(imgs))]),
+                    ("black", np.r_[np.zeros(len(imgs)), np.ones(len(imgs))])):
+        net = UNet(UNetSpec(**ck["spec"]))
+        net.load_state_dict(ck["model"])
+        soup.recalibrate_bn(net, pool, pool_labs, 8, AugmentSpec(out_size=net.spec.input_size, grey=0.0, brightness=(1, 1),
+                                                                  noise=0.0, jpeg=0.0, shadow=0.0), 0, p=p)
+        means[name] = net.state_dict()[first_mean].clone()
+    assert not torch.allclose(means["fields"], means["black"], atol=1e-3)
+    out = tmp_path / "soup"
+    assert soup.main([str(a), str(b), "--out", str(out), "--data", str(root / "crdld"), "--extra", str(root / "extra"),
+                      "--extra-share", "0.35", "--hard-sun", "0.3", "--camera", "0.4", "--mount", "0.2", "--grey", "0.4",
+                      "--recalib", "8", "--threads", "1"]) == 0
+    meta = json.loads((out / "args.json").read_text())
+    assert (meta["extra_share"], meta["hard_sun"], meta["camera"], meta["mount"], meta["grey"]) == (0.35, 0.3, 0.4, 0.2, 0.4)
+
+
 def test_bad_inputs_are_one_line_and_exit_2(two_runs, tmp_path: Path, capsys) -> None:
     root, a, _ = two_runs
     other = tmp_path / "other.pt"
@@ -105,6 +134,8 @@ def test_bad_inputs_are_one_line_and_exit_2(two_runs, tmp_path: Path, capsys) ->
         ([str(a), str(tmp_path / "missing.pt")], "missing.pt"),
         ([str(a), str(other)], "different specs"),
         ([str(a), str(a), "--alpha", "1.5"], "--alpha"),
+        ([str(a), str(a), "--camera", "1.5"], "--camera"),
+        ([str(a), str(a), "--extra-share", "0.3"], "--extra-share"),
     ):
         assert soup.main([*argv, "--out", str(tmp_path / "o"), "--data", str(root / "crdld")]) == 2
         err = capsys.readouterr().err.strip()

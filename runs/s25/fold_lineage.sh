@@ -1,0 +1,14 @@
+#!/bin/bash
+# Issue 15, twenty-fifth session: gd4's recipe (0.7 a render fine-tune + 0.3 a real-image distillation, BN
+# re-estimated as runs/ship-gd4.sh does) with fold-stem parents: foldg1 (gen1's render recipe through the stem,
+# runs/foldg1/COMMAND.txt) and fold1 (dist5's distillation through the stem, runs/fold1/COMMAND.txt). Scored with
+# foldg1 alone, and the same average with the parents' BN statistics kept (--recalib 0, as gd4-avg).
+#   bash runs/s25/fold_lineage.sh   (repo root, venv active)
+set -euo pipefail
+bash runs/candidates/score.sh foldg1 runs/foldg1/last.pt
+edge-soup runs/foldg1/last.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/fgf-30/run --data ../shared/crdld \
+  --extra /work/data/pseudo1 --recalib 512
+bash runs/candidates/score.sh fgf-30 /work/cand/fgf-30/run/best.pt
+edge-soup runs/foldg1/last.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/fgf-30avg/run --data ../shared/crdld \
+  --recalib 0
+bash runs/candidates/score.sh fgf-30avg /work/cand/fgf-30avg/run/best.pt
