@@ -43,7 +43,7 @@ import torch
 
 from export.data import AugmentSpec, augment, label_rows, load_split
 from export.model import UNet, UNetSpec, count_parameters, init_state
-from export.train import _to_tensor, evaluate
+from export.train import _to_tensor, add_field_augment_args, evaluate
 
 
 def average_states(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor], alpha: float) -> dict[str, torch.Tensor]:
@@ -107,12 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--extra", type=Path, action="append", default=[], help="more labelled folders for BN views")
     ap.add_argument("--recalib", type=int, default=512, help="augmented views for BN statistics (0: keep averaged)")
     ap.add_argument("--grey", type=float, default=0.3, help="greyscale share of the BN views (as edge-train --grey)")
-    ap.add_argument("--mount", type=float, default=AugmentSpec.mount,
-                    help="share of BN views from another camera mount (as edge-train --mount)")
-    ap.add_argument("--hard-sun", type=float, default=AugmentSpec.hard_sun,
-                    help="share of BN views in hard sun (as edge-train --hard-sun)")
-    ap.add_argument("--camera", type=float, default=AugmentSpec.camera,
-                    help="share of BN views from other cameras and light (as edge-train --camera)")
+    add_field_augment_args(ap, "BN view")
     ap.add_argument("--extra-share", type=float, default=None,
                     help="share of the BN views drawn from the --extra folders (default: in proportion to their images)")
     ap.add_argument("--seed", type=int, default=0)

@@ -127,6 +127,20 @@ def evaluate(net: UNet, imgs: np.ndarray, labs: np.ndarray, size: int, loss: str
     }
 
 
+def add_field_augment_args(ap: argparse.ArgumentParser, views: str) -> None:
+    """``--mount``, ``--hard-sun`` and ``--camera``: the probabilities of the field augmentation's other
+    mounts, hard sun and other cameras (``AugmentSpec``), for edge-train's training views and edge-soup's
+    BN views (``views`` names them in the help)."""
+    ap.add_argument("--mount", type=float, default=AugmentSpec.mount,
+                    help=f"probability of a {views} from another camera mount (height 0.4-1.5 m, pitch 15-50 deg, "
+                         "roll +-5 deg, HFOV 50-95 deg)")
+    ap.add_argument("--hard-sun", type=float, default=AugmentSpec.hard_sun,
+                    help=f"probability of a {views} in hard sun (sharp cast shadows, over-exposure, glare)")
+    ap.add_argument("--camera", type=float, default=AugmentSpec.camera,
+                    help=f"probability of a {views} at dusk, another white balance, NIR-like, blurred, motion-blurred, "
+                         "noisy or from a 320x240 frame")
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="edge-train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, default=Path("../shared/crdld"), help="CRDLD root with train/ and val/")
@@ -142,12 +156,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--extra-aspect", type=float, nargs=2, default=None, metavar=("LO", "HI"),
                     help="crop w/h range of the views drawn from the --extra folders only (default: the CRDLD "
                          "views' range, --crop-aspect)")
-    ap.add_argument("--mount", type=float, default=AugmentSpec.mount,
-                    help="probability of a view from another camera mount (height 0.4-1.5 m, pitch 15-50 deg, roll +-5 deg, HFOV 50-95 deg)")
-    ap.add_argument("--hard-sun", type=float, default=AugmentSpec.hard_sun,
-                    help="probability of hard sun (sharp cast shadows, over-exposure, glare)")
-    ap.add_argument("--camera", type=float, default=AugmentSpec.camera,
-                    help="probability of dusk, white balance, NIR-like, blur, motion blur, noise or a 320x240 frame")
+    add_field_augment_args(ap, "view")
     ap.add_argument("--area-views", action="store_true",
                     help="area-average the crop of a training view where it shrinks its source, as the runtime "
                          "scales frames (default: bilinear, as every shipped model was trained; the --mount "
