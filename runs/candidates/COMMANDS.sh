@@ -251,3 +251,10 @@ bash runs/candidates/score.sh gd4-avg /work/cand/gd4-avg/run/best.pt
 bash runs/candidates/score.sh gd4-s25 --onnx edge/models/croprow_unet_int8.onnx
 # and re-estimated from views drawn as the parents were trained (edge-soup --extra-share, --mount, --hard-sun, --camera)
 for v in rA rB s1 s2; do bash runs/s25/bn_recipes.sh $v; done
+
+# round 19 (2026-12-21, twenty-fifth session, the same CPU): gd4's recipe with fold-stem parents: foldg1 (gen1's
+# render recipe through the stem, runs/foldg1/COMMAND.txt) as the 0.7 parent and fold1 as the 0.3 one; BN
+# re-estimated as gd4's (fgf-30), kept averaged (fgf-30avg) and re-estimated on 2,048 views (fgf-30n2048)
+bash runs/s25/fold_lineage.sh
+python3 runs/candidates/compare.py runs/candidates/gd4-s25/suite/suite.json runs/candidates/{foldg1,fgf-30,fgf-30avg,fgf-30n2048}/suite/suite.json \
+  > runs/candidates/compare-fgf.txt

@@ -3,12 +3,16 @@
 # re-estimated as runs/ship-gd4.sh does) with fold-stem parents: foldg1 (gen1's render recipe through the stem,
 # runs/foldg1/COMMAND.txt) and fold1 (dist5's distillation through the stem, runs/fold1/COMMAND.txt). Scored with
 # foldg1 alone, and the same average with the parents' BN statistics kept (--recalib 0, as gd4-avg).
-#   bash runs/s25/fold_lineage.sh   (repo root, venv active)
+#   bash runs/s25/fold_lineage.sh   (repo root, venv active; runs/*/final.pt: the runs' last.pt weights, run as last.pt)
 set -euo pipefail
-bash runs/candidates/score.sh foldg1 runs/foldg1/last.pt
-edge-soup runs/foldg1/last.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/fgf-30/run --data ../shared/crdld \
+bash runs/candidates/score.sh foldg1 runs/foldg1/final.pt
+edge-soup runs/foldg1/final.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/fgf-30/run --data ../shared/crdld \
   --extra /work/data/pseudo1 --recalib 512
 bash runs/candidates/score.sh fgf-30 /work/cand/fgf-30/run/best.pt
-edge-soup runs/foldg1/last.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/fgf-30avg/run --data ../shared/crdld \
+edge-soup runs/foldg1/final.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/fgf-30avg/run --data ../shared/crdld \
   --recalib 0
 bash runs/candidates/score.sh fgf-30avg /work/cand/fgf-30avg/run/best.pt
+# and the average's re-estimation with 2,048 views (the BN draw's noise out, runs/s25/bn_views.sh)
+edge-soup runs/foldg1/final.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/fgf-30n2048/run --data ../shared/crdld \
+  --extra /work/data/pseudo1 --recalib 2048
+bash runs/candidates/score.sh fgf-30n2048 /work/cand/fgf-30n2048/run/best.pt
