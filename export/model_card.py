@@ -78,11 +78,19 @@ def _soup_sentence(args: dict, log: list[dict]) -> str:
     a, b = args["soup_of"]
     alpha = float(args["alpha"])
     val = f" (val IoU {log[-1]['val_iou']:.3f} at threshold {log[-1]['val_threshold']})" if log else ""
+    if not args.get("recalib"):
+        bn = "batch-norm statistics averaged with the weights (not re-estimated)"
+    else:
+        extra = ", ".join(f"`{e}`" for e in args.get("extra", [])) or "no extra folder"
+        if args.get("extra_share") is not None:
+            extra += f" ({100 * float(args['extra_share']):.0f} % of the views)"
+        views = [f"greyscale {100 * float(args.get('grey', 0.3)):.0f} %"] + [
+            f"{name} {100 * float(args[key]):.0f} %" for key, name in
+            (("mount", "other mounts"), ("hard_sun", "hard sun"), ("camera", "other cameras")) if args.get(key)]
+        bn = (f"batch-norm statistics re-estimated on {args.get('recalib')} augmented training views "
+              f"(`{args.get('data')}` train split and {extra}, {', '.join(views)}, seed {args.get('seed')})")
     return (f"Weight average by `edge-soup` (WiSE-FT, no gradient step): {1 - alpha:g} x `{a}` + {alpha:g} x `{b}`, "
-            f"batch-norm statistics re-estimated on {args.get('recalib')} augmented training views (`{args.get('data')}` "
-            f"train split and {', '.join(f'`{e}`' for e in args.get('extra', [])) or 'no extra folder'}, greyscale "
-            f"{100 * float(args.get('grey', 0.3)):.0f} %, seed {args.get('seed')}); threshold chosen on val{val}. "
-            "Both parents are described in this card." + _run_note(args))
+            f"{bn}; threshold chosen on val{val}. Both parents are described in this card." + _run_note(args))
 
 
 def _parent_run(ckpt: Path, depth: int = 0, seen: set[str] | None = None) -> list[str]:

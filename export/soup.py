@@ -172,8 +172,8 @@ def main(argv: list[str] | None = None) -> int:
         "soup_of": [str(args.a), str(args.b)], "alpha": args.alpha, "recalib": used, "grey": args.grey,
         "mount": args.mount, "hard_sun": args.hard_sun, "camera": args.camera, "extra_share": args.extra_share,
         "data": str(args.data), "extra": [str(e) for e in args.extra], "seed": args.seed, "init": str(args.b),
-        "note": args.note or f"weight average (1 - {args.alpha}) x {args.a} + {args.alpha} x {args.b}, BN re-estimated "
-                             f"on {used} augmented training views",
+        "note": args.note or f"weight average (1 - {args.alpha}) x {args.a} + {args.alpha} x {args.b}, "
+                             + (f"BN re-estimated on {used} augmented training views" if used else "BN statistics averaged"),
         "spec_dict": spec.to_dict(), "parameters": count_parameters(net), "epochs": 0, "lr": 0.0,
         "loss": cks["b"].get("loss"), "batch": 16, "train_images": len(tr_imgs), "val_images": len(va_imgs)},
         indent=2))

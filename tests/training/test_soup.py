@@ -166,6 +166,16 @@ def test_model_card_of_a_soup_names_the_average_and_both_parents(two_runs, tmp_p
     assert card["training"]["epochs_run"] == 0 and card["training"]["alpha"] == 0.7
 
 
+def test_model_card_says_how_a_soups_bn_statistics_were_made() -> None:
+    from export.model_card import _soup_sentence
+
+    base = {"soup_of": ["a.pt", "b.pt"], "alpha": 0.3, "data": "crdld", "extra": ["pseudo"], "grey": 0.3, "seed": 1}
+    assert "averaged with the weights (not re-estimated)" in _soup_sentence({**base, "recalib": 0}, [])
+    text = _soup_sentence({**base, "recalib": 2048, "extra_share": 0.35, "hard_sun": 0.3, "camera": 0.0}, [])
+    assert "re-estimated on 2048 augmented training views" in text and "`pseudo` (35 % of the views)" in text
+    assert "hard sun 30 %" in text and "other cameras" not in text and "greyscale 30 %" in text
+
+
 def test_model_card_names_a_parents_distillation_and_view_aspect() -> None:
     """A parent trained with --teacher/--distill and --crop-aspect is described as such on the card."""
     from export import model_card
