@@ -184,19 +184,17 @@ edge-eval ../shared/crdld/val --transform grey --model /work/cand/gd5-15/models/
 python3 runs/candidates/compare.py runs/candidates/gd4-30/suite/suite.json runs/candidates/gd5-15/suite/suite.json > runs/candidates/compare-gd5-15.txt
 # not shipped (docs/experiments.md): between gd4 and gd5-30 on every count (val 0.748, P 0.952; rendered 0.801, 6 off target, fixtures 0.752)
 
+# Rounds 14-17 ran score.sh when it stopped at the suite, and then scored each candidate's fixtures and greyscale val
+# with the two edge-eval lines that score.sh now ends with (same commands, same folders), so rerun as written here
+# they give the same files. runs/fold1/final.pt holds the weights of the runs/fold1/last.pt they were made from.
 # round 14 (2026-12-21, twenty-fourth session, the AVX-512 VNNI CPU): the fold stem (runs/fold1/COMMAND.txt: dist5's recipe,
 # the net reading 512 px tiles through a 4-plane 2 x 2 stride-2 stem), alone and averaged back into gd4 as dist5 was
 # (gd4 lifted to the stem as fold1 started: edge-soup's init_state with fold1's seed); the shipped gd4 rescored on this
-# CPU for the comparison (runs/s24/score_gd4.sh -> runs/s24/gd4)
-bash runs/candidates/score.sh fold1 runs/fold1/last.pt
-edge-soup runs/gd4-30/best.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/gf-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+# CPU for the comparison (runs/s24/gd4: score.sh's edge-eval and edge-suite lines on the shipped ONNX; now
+# `bash runs/candidates/score.sh gd4-s25 --onnx edge/models/croprow_unet_int8.onnx`, identical to the digit, round 18)
+bash runs/candidates/score.sh fold1 runs/fold1/final.pt
+edge-soup runs/gd4-30/best.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/gf-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
 bash runs/candidates/score.sh gf-30 /work/cand/gf-30/run/best.pt
-for n in fold1 gf-30; do
-  edge-eval fixtures --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/$n/eval-fixtures \
-    --no-progress > runs/candidates/$n/eval-fixtures.txt
-  edge-eval ../shared/crdld/val --transform grey --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
-    --out /work/cand/$n/eval-val-grey --no-progress > runs/candidates/$n/eval-val-grey.txt
-done
 python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/fold1/suite/suite.json runs/candidates/gf-30/suite/suite.json > runs/candidates/compare-fold1.txt
 
 # round 15 (2026-12-21, twenty-fourth session, the same CPU): the control of round 14, dist5's recipe rerun without the stem
@@ -204,12 +202,6 @@ python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates
 bash runs/candidates/score.sh dist5r runs/dist5r/last.pt
 edge-soup runs/gd4-30/best.pt runs/dist5r/last.pt --alpha 0.3 --out /work/cand/gd5r-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
 bash runs/candidates/score.sh gd5r-30 /work/cand/gd5r-30/run/best.pt
-for n in dist5r gd5r-30; do
-  edge-eval fixtures --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/$n/eval-fixtures \
-    --no-progress > runs/candidates/$n/eval-fixtures.txt
-  edge-eval ../shared/crdld/val --transform grey --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
-    --out /work/cand/$n/eval-val-grey --no-progress > runs/candidates/$n/eval-val-grey.txt
-done
 python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/dist5r/suite/suite.json runs/candidates/fold1/suite/suite.json \
   runs/candidates/gd5r-30/suite/suite.json runs/candidates/gf-30/suite/suite.json > runs/candidates/compare-fold1-control.txt
 
@@ -218,23 +210,13 @@ python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates
 bash runs/candidates/score.sh fold2 runs/fold2/last.pt
 edge-soup runs/gd4-30/best.pt runs/fold2/last.pt --alpha 0.3 --out /work/cand/gf2-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
 bash runs/candidates/score.sh gf2-30 /work/cand/gf2-30/run/best.pt
-for n in fold2 gf2-30; do
-  edge-eval fixtures --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/$n/eval-fixtures \
-    --no-progress > runs/candidates/$n/eval-fixtures.txt
-  edge-eval ../shared/crdld/val --transform grey --model /work/cand/$n/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
-    --out /work/cand/$n/eval-val-grey --no-progress > runs/candidates/$n/eval-val-grey.txt
-done
 python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/fold1/suite/suite.json runs/candidates/fold2/suite/suite.json \
   runs/candidates/gf-30/suite/suite.json runs/candidates/gf2-30/suite/suite.json > runs/candidates/compare-fold2.txt
 
 # round 17 (2026-12-21, twenty-fourth session, the same CPU): gd4's recipe (0.7 a render-mix parent + 0.3 a real-image
 # distillation) with the two fold-stem nets as the parents: 0.7 fold2 + 0.3 fold1
-edge-soup runs/fold2/last.pt runs/fold1/last.pt --alpha 0.3 --out /work/cand/ff-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
+edge-soup runs/fold2/last.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/ff-30/run --data ../shared/crdld --extra /work/data/pseudo1 --recalib 512
 bash runs/candidates/score.sh ff-30 /work/cand/ff-30/run/best.pt
-edge-eval fixtures --model /work/cand/ff-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/ff-30/eval-fixtures \
-  --no-progress > runs/candidates/ff-30/eval-fixtures.txt
-edge-eval ../shared/crdld/val --transform grey --model /work/cand/ff-30/models/croprow_unet_int8.onnx --mode tiles --no-baseline \
-  --out /work/cand/ff-30/eval-val-grey --no-progress > runs/candidates/ff-30/eval-val-grey.txt
 python3 runs/candidates/compare.py runs/s24/gd4/suite/suite.json runs/candidates/fold2/suite/suite.json runs/candidates/ff-30/suite/suite.json \
   > runs/candidates/compare-ff.txt
 
