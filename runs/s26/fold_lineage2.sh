@@ -1,0 +1,17 @@
+#!/bin/bash
+# Issue 15, twenty-sixth session, round 20: gd4's whole recipe with fold-stem parents. gd4 = 0.7 g12 + 0.3 dist4,
+# g12 = 0.5 gen1 + 0.5 gen2 (two render fine-tunes); round 19's fgf-30n2048 had one render parent (foldg1). foldg2
+# (runs/foldg2/COMMAND.txt: gen2's recipe through the fold stem) is the second:
+#   foldg12     = 0.5 foldg1 + 0.5 foldg2, BN on CRDLD + renders + pseudo-labels (as g12's, runs/ship-wise.sh step 1)
+#   fggf-30NNN  = 0.7 foldg12 + 0.3 fold1, BN on CRDLD + pseudo-labels (as gd4's), 2,048 views (round 19's best) and 512
+# each scored by runs/candidates/score.sh (repo root, venv active).
+#   bash runs/s26/fold_lineage2.sh [foldg2-checkpoint]   (default runs/foldg2/last.pt)
+set -euo pipefail
+g2=${1:-runs/foldg2/last.pt}
+edge-soup runs/foldg1/final.pt "$g2" --alpha 0.5 --out /work/cand/foldg12/run --data ../shared/crdld \
+  --extra /work/data/render-dr1 --extra /work/data/pseudo1 --recalib 512
+for n in 2048 512; do
+  edge-soup /work/cand/foldg12/run/best.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/fggf-30n$n/run \
+    --data ../shared/crdld --extra /work/data/pseudo1 --recalib $n
+  bash runs/candidates/score.sh fggf-30n$n /work/cand/fggf-30n$n/run/best.pt
+done
