@@ -240,3 +240,18 @@ for v in rA rB s1 s2; do bash runs/s25/bn_recipes.sh $v; done
 bash runs/s25/fold_lineage.sh
 python3 runs/candidates/compare.py runs/candidates/gd4-s25/suite/suite.json runs/candidates/{foldg1,fgf-30,fgf-30avg,fgf-30n2048}/suite/suite.json \
   > runs/candidates/compare-fgf.txt
+
+# round 19, full suite (2026-12-22, twenty-sixth session, the same CPU): fgf-30n2048 exported as a shipped model is
+# (--calib-n 200) and the shipped gd4, all 237 val images per condition, one after the other
+bash runs/s26/fullsuite.sh
+python3 runs/candidates/compare.py /work/cand/gd4-s25/suite-full/suite.json /work/cand/fgf-30n2048/suite-full/suite.json \
+  > runs/s26/compare-fgf-full.txt
+
+# round 20 (2026-12-22, twenty-sixth session, the same CPU): gd4's whole recipe with fold parents: the second render
+# parent foldg2 (runs/foldg2/COMMAND.txt, gen2's recipe through the stem), 0.7 x (foldg1 + foldg2) / 2 + 0.3 fold1
+bash runs/s26/fold_lineage2.sh
+bash runs/candidates/score.sh foldg2 runs/foldg2/final.pt   # ran on last.pt: the same weights
+# round 20b: the two lineages half and half (0.5 gd4 + 0.5 fggf-30n2048; BN on 2,048 views, and averaged)
+bash runs/s26/mix.sh
+python3 runs/candidates/compare.py runs/candidates/gd4-s25/suite/suite.json \
+  runs/candidates/{foldg2,fgf-30n2048,fggf-30n2048,fggf-30n512,gdx-50n2048,gdx-50avg}/suite/suite.json > runs/candidates/compare-fggf.txt

@@ -5,9 +5,9 @@
 #   foldg12     = 0.5 foldg1 + 0.5 foldg2, BN on CRDLD + renders + pseudo-labels (as g12's, runs/ship-wise.sh step 1)
 #   fggf-30NNN  = 0.7 foldg12 + 0.3 fold1, BN on CRDLD + pseudo-labels (as gd4's), 2,048 views (round 19's best) and 512
 # each scored by runs/candidates/score.sh (repo root, venv active).
-#   bash runs/s26/fold_lineage2.sh [foldg2-checkpoint]   (default runs/foldg2/last.pt)
+#   bash runs/s26/fold_lineage2.sh [foldg2-checkpoint]   (default runs/foldg2/final.pt: the weights of its last.pt)
 set -euo pipefail
-g2=${1:-runs/foldg2/last.pt}
+g2=${1:-runs/foldg2/final.pt}
 edge-soup runs/foldg1/final.pt "$g2" --alpha 0.5 --out /work/cand/foldg12/run --data ../shared/crdld \
   --extra /work/data/render-dr1 --extra /work/data/pseudo1 --recalib 512
 for n in 2048 512; do
