@@ -247,6 +247,8 @@ bash runs/s26/fullsuite.sh
 python3 runs/candidates/compare.py /work/cand/gd4-s25/suite-full/suite.json /work/cand/fgf-30n2048/suite-full/suite.json \
   > runs/s26/compare-fgf-full.txt
 
+# (the fold parents runs/{fold1,foldg1,foldg2}/final.pt used by rounds 15-20 left the tree after round 20:
+#  for r in fold1 foldg1 foldg2; do git show ab4163f:runs/$r/final.pt > runs/$r/final.pt; done)
 # round 20 (2026-12-22, twenty-sixth session, the same CPU): gd4's whole recipe with fold parents: the second render
 # parent foldg2 (runs/foldg2/COMMAND.txt, gen2's recipe through the stem), 0.7 x (foldg1 + foldg2) / 2 + 0.3 fold1
 bash runs/s26/fold_lineage2.sh

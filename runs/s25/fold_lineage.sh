@@ -4,6 +4,8 @@
 # runs/foldg1/COMMAND.txt) and fold1 (dist5's distillation through the stem, runs/fold1/COMMAND.txt). Scored with
 # foldg1 alone, and the same average with the parents' BN statistics kept (--recalib 0, as gd4-avg).
 #   bash runs/s25/fold_lineage.sh   (repo root, venv active; runs/*/final.pt: the runs' last.pt weights, run as last.pt)
+# The fold parents runs/{fold1,foldg1,foldg2}/final.pt left the tree after round 20: first
+#   for r in fold1 foldg1 foldg2; do git show ab4163f:runs/$r/final.pt > runs/$r/final.pt; done
 set -euo pipefail
 bash runs/candidates/score.sh foldg1 runs/foldg1/final.pt
 edge-soup runs/foldg1/final.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/fgf-30/run --data ../shared/crdld \

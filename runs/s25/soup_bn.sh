@@ -4,6 +4,8 @@
 # BN statistics kept averaged (--recalib 0) and re-estimated on more greyscale views (--grey 0.5); each exported INT8
 # as score.sh does and scored on val in colour and in greyscale.
 #   bash runs/s25/soup_bn.sh VARIANT   (repo root, venv active; runs/fold1/final.pt: fold1's last.pt weights, run as last.pt)
+# The fold parents runs/{fold1,foldg1,foldg2}/final.pt left the tree after round 20: first
+#   for r in fold1 foldg1 foldg2; do git show ab4163f:runs/$r/final.pt > runs/$r/final.pt; done
 set -euo pipefail
 v=$1; d=/work/cand/gf-bn-$v; out=runs/s25/gf-bn-$v
 case $v in

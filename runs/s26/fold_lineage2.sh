@@ -6,6 +6,8 @@
 #   fggf-30NNN  = 0.7 foldg12 + 0.3 fold1, BN on CRDLD + pseudo-labels (as gd4's), 2,048 views (round 19's best) and 512
 # each scored by runs/candidates/score.sh (repo root, venv active).
 #   bash runs/s26/fold_lineage2.sh [foldg2-checkpoint]   (default runs/foldg2/final.pt: the weights of its last.pt)
+# The fold parents runs/{fold1,foldg1,foldg2}/final.pt left the tree after round 20: first
+#   for r in fold1 foldg1 foldg2; do git show ab4163f:runs/$r/final.pt > runs/$r/final.pt; done
 set -euo pipefail
 g2=${1:-runs/foldg2/final.pt}
 edge-soup runs/foldg1/final.pt "$g2" --alpha 0.5 --out /work/cand/foldg12/run --data ../shared/crdld \
