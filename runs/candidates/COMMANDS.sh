@@ -232,7 +232,7 @@ edge-soup /work/cand/g12-avg/run/best.pt runs/dist4/final.pt --alpha 0.3 --out /
 bash runs/candidates/score.sh gd4-avg /work/cand/gd4-avg/run/best.pt
 bash runs/candidates/score.sh gd4-s25 --onnx edge/models/croprow_unet_int8.onnx
 # and re-estimated from views drawn as the parents were trained (edge-soup --extra-share, --mount, --hard-sun, --camera)
-for v in rA rB s1 s2; do bash runs/s25/bn_recipes.sh $v; done
+for v in rA rB s1 s2 n2048s0 n2048s1; do bash runs/s25/bn_recipes.sh $v; done   # n2048*: 2,048 views
 
 # round 19 (2026-12-21, twenty-fifth session, the same CPU): gd4's recipe with fold-stem parents: foldg1 (gen1's
 # render recipe through the stem, runs/foldg1/COMMAND.txt) as the 0.7 parent and fold1 as the 0.3 one; BN

@@ -14,7 +14,7 @@ bash runs/candidates/score.sh fgf-30 /work/cand/fgf-30/run/best.pt
 edge-soup runs/foldg1/final.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/fgf-30avg/run --data ../shared/crdld \
   --recalib 0
 bash runs/candidates/score.sh fgf-30avg /work/cand/fgf-30avg/run/best.pt
-# and the average's re-estimation with 2,048 views (the BN draw's noise out, runs/s25/bn_views.sh)
+# and the average's re-estimation with 2,048 views (the BN draw's noise out, runs/s25/bn_recipes.sh n2048s0)
 edge-soup runs/foldg1/final.pt runs/fold1/final.pt --alpha 0.3 --out /work/cand/fgf-30n2048/run --data ../shared/crdld \
   --extra /work/data/pseudo1 --recalib 2048
 bash runs/candidates/score.sh fgf-30n2048 /work/cand/fgf-30n2048/run/best.pt
