@@ -43,7 +43,7 @@ import torch
 
 from export.data import AugmentSpec, augment, label_rows, load_split
 from export.model import UNet, UNetSpec, count_parameters, init_state
-from export.train import _to_tensor, add_field_augment_args, evaluate
+from export.train import _to_tensor, add_field_augment_args, evaluate, probability_error
 
 
 def average_states(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor], alpha: float) -> dict[str, torch.Tensor]:
@@ -117,10 +117,9 @@ def main(argv: list[str] | None = None) -> int:
     if not 0.0 <= args.alpha <= 1.0:
         print(f"edge-soup: --alpha {args.alpha}: must be in [0, 1]", file=sys.stderr)
         return 2
-    for flag in ("grey", "mount", "hard_sun", "camera"):
-        if not 0.0 <= getattr(args, flag) <= 1.0:
-            print(f"edge-soup: --{flag.replace('_', '-')} {getattr(args, flag)}: must be in [0, 1]", file=sys.stderr)
-            return 2
+    if (err := probability_error(args)) is not None:
+        print(f"edge-soup: {err}", file=sys.stderr)
+        return 2
     if args.extra_share is not None and (not 0.0 <= args.extra_share < 1.0 or not args.extra):
         print("edge-soup: --extra-share must be in [0, 1) and needs --extra folders", file=sys.stderr)
         return 2

@@ -141,6 +141,19 @@ def add_field_augment_args(ap: argparse.ArgumentParser, views: str) -> None:
                          "noisy or from a 320x240 frame")
 
 
+FIELD_PROBABILITIES = ("grey", "mount", "hard_sun", "camera")
+
+
+def probability_error(args: argparse.Namespace) -> str | None:
+    """One line naming the first of ``--grey``, ``--mount``, ``--hard-sun``, ``--camera`` outside [0, 1]
+    (NaN included), for edge-train and edge-soup to print before they load anything; None when all are in range."""
+    for flag in FIELD_PROBABILITIES:
+        v = getattr(args, flag)
+        if not 0.0 <= v <= 1.0:
+            return f"--{flag.replace('_', '-')} {v}: must be a probability in [0, 1]"
+    return None
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="edge-train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, default=Path("../shared/crdld"), help="CRDLD root with train/ and val/")
@@ -204,6 +217,9 @@ def _finite_range(r: list[float]) -> bool:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     # argument errors: refused before any image is loaded
+    if (err := probability_error(args)) is not None:
+        print(f"edge-train: {err}", file=sys.stderr)
+        return 2
     if args.crop_aspect is not None and not _finite_range(args.crop_aspect):
         print("edge-train: --crop-aspect LO HI needs 0 < LO <= HI", file=sys.stderr)
         return 2

@@ -19,6 +19,10 @@ Profiles
     ``dense-weeds``; and ``other-cameras``: the ``sugar_beet`` field seen from random mounts (height
     0.4-1.5 m, pitch 15-50 deg, roll +-5 deg, HFOV 55-95 deg), the exact counterpart of the suite's
     homography conditions, including lenses wider than the CRDLD camera's.
+    ``sparse``: randomised for training, the fields every model still fails on CRDLD val: young sugar
+    beet (small plants, often missing, long gaps in the rows) among many stones and weeds, mostly under
+    hard sun (sharp cast shadows, glare), seen from mounts near the CRDLD camera's (0.45-0.9 m,
+    pitch 18-35 deg, roll +-3 deg, HFOV 60-80 deg).
 
 Labelled rows: as in CRDLD, the rows the robot works between: those whose straight fit meets the
 image bottom within [-0.35 W, 1.35 W] (CRDLD labels 2-5 such rows per image and none near the horizon
@@ -42,7 +46,9 @@ from edge.source import Intrinsics
 from export.conditions import LABEL_WIDTH_FRAC, cast_shadows, glare
 from lab.render import Field, FieldParams, FieldRenderer, RenderError, _pose_on_field
 
-PROFILES = ("dr", "maize", "lettuce", "beet-late", "wide-canopy", "narrow-rows", "dense-weeds", "other-cameras")
+# (append only: a profile's position seeds its frames)
+PROFILES = ("dr", "maize", "lettuce", "beet-late", "wide-canopy", "narrow-rows", "dense-weeds", "other-cameras",
+            "sparse")
 RENDER_SIZE = (640, 360)      # rendered frame (16:9), squashed to OUT_SIZE like CRDLD
 OUT_SIZE = 512
 BOTTOM_RANGE = (-0.35, 1.35)  # labelled rows: x at the image bottom within this share of the width
@@ -99,6 +105,33 @@ def dr_sample(rng: np.random.Generator) -> tuple[FieldParams, CameraMount, float
     hfov = float(rng.uniform(55, 95))
     mount = CameraMount(height_m=h, pitch_deg=pitch)
     return params, mount, float(rng.uniform(-5, 5)), hfov, {"mode": mode, "hard_sun": float(rng.random())}
+
+
+def sparse_sample(rng: np.random.Generator) -> tuple[FieldParams, CameraMount, float, float, dict]:
+    """(field, mount, roll deg, hfov deg, extras) for one ``sparse`` frame: young, gappy sugar beet among
+    stones and weeds, near the CRDLD camera."""
+    params = FieldParams(
+        crop="sugar_beet", row_spacing_m=float(rng.uniform(0.42, 0.6)), plant_pitch_m=float(rng.uniform(0.1, 0.22)),
+        plant_scale=float(rng.uniform(0.45, 1.0)), radius_m=0.0,
+        across_jitter_m=float(rng.uniform(0.005, 0.025)), missing_prob=float(rng.uniform(0.1, 0.35)),
+        gap_prob=float(rng.uniform(0.15, 0.5)), gap_length_m=(0.4, 2.0),
+        weeds_per_m2=float(np.exp(rng.uniform(math.log(1.0), math.log(25.0)))) if rng.random() < 0.85 else 0.0,
+        weed_grass_share=float(rng.uniform(0, 1)), stones=float(rng.uniform(1.2, 4.0)),
+        soil_bgr=_soil(rng), soil_contrast=float(rng.uniform(0.8, 1.8)),
+        shadows=int(rng.integers(0, 3)), shadow_strength=float(rng.uniform(0.3, 0.8)),
+        robot_shadow=bool(rng.random() < 0.3), tramline_every=int(rng.choice([0, 0, 0, 8, 12])),
+        sun_azimuth_deg=float(rng.uniform(0, 360)), sun_elevation_deg=float(rng.uniform(12, 60)),
+        exposure=float(np.exp(rng.uniform(math.log(0.7), math.log(1.5)))), noise_sigma=float(rng.uniform(1, 5)),
+        max_plant_distance_m=20.0,
+    )
+    mount = CameraMount(height_m=float(rng.uniform(0.45, 0.9)), pitch_deg=float(rng.uniform(18, 35)))
+    return params, mount, float(rng.uniform(-3, 3)), float(rng.uniform(60, 80)), {"mode": "sparse",
+                                                                                 "hard_sun": float(rng.random())}
+
+
+# the randomised profiles: their sampler and the share of their frames with sharp cast shadows and glare (the fixed
+# suite profiles get neither)
+RANDOM_PROFILES = {"dr": (dr_sample, 0.25), "sparse": (sparse_sample, 0.6)}
 
 
 _FIXED: dict[str, dict] = {
@@ -171,7 +204,8 @@ def _cut_converging(lines: list[np.ndarray], min_gap_px: float) -> list[np.ndarr
 def render_one(profile: str, seed: int, index: int) -> tuple[np.ndarray, np.ndarray, dict]:
     """(image 512x512 BGR, label 512x512 0/255, params record) of frame ``index``."""
     rng = np.random.default_rng([seed, PROFILES.index(profile), index])
-    params, mount, roll, hfov, extra = dr_sample(rng) if profile == "dr" else fixed_sample(profile, rng)
+    sample, hard_sun_share = RANDOM_PROFILES.get(profile, (None, 0.0))
+    params, mount, roll, hfov, extra = sample(rng) if sample else fixed_sample(profile, rng)
     intr = _intrinsics(hfov)
     field = Field(params, seed=seed * 100003 + index)
     ren = FieldRenderer(field, intr, mount)
@@ -199,7 +233,7 @@ def render_one(profile: str, seed: int, index: int) -> tuple[np.ndarray, np.ndar
     lines = _cut_converging(lines, 2 * max(2, round(LABEL_WIDTH_FRAC * OUT_SIZE)))
     img = cv2.resize(img, (OUT_SIZE, OUT_SIZE), interpolation=cv2.INTER_AREA)
     u = extra["hard_sun"]
-    if profile == "dr" and u < 0.25:      # hard sun: sharp cast shadows (poles, the robot) and glare
+    if u < hard_sun_share:  # hard sun: sharp cast shadows (poles, the robot) and glare
         img = cast_shadows(img, rng, n=int(rng.integers(1, 4)), darkness=float(rng.uniform(0.3, 0.6)),
                            edge_px=float(rng.uniform(0.5, 2.0)))
         if rng.random() < 0.4:

@@ -50,3 +50,18 @@ def test_cli_writes_the_crdld_layout(tmp_path: Path) -> None:
     assert cv2.imread(str(imgs[0])).shape == (512, 512, 3)
     assert (tmp_path / "s" / "params.jsonl").read_text().count("\n") == 2
     assert main(["--out", str(tmp_path / "t"), "--count", "0"]) == 2
+
+
+def test_sparse_frames_are_young_gappy_beet_with_labels_on_the_plants() -> None:
+    """``sparse``: small, often missing beet among stones; the labels still run along the plants."""
+    for i in range(3):
+        img, lab, rec = render_one("sparse", 0, i)
+        f = rec["field"]
+        assert rec["mode"] == "sparse" and f["crop"] == "sugar_beet"
+        assert f["plant_scale"] <= 1.0 and f["missing_prob"] >= 0.1 and f["stones"] >= 1.2
+        assert rec["rows_labelled"] >= 2 and img.shape == (512, 512, 3)
+    f = img.astype(np.float32)
+    exg = 2 * f[..., 1] - f[..., 0] - f[..., 2]
+    on = lab > 127
+    beside = np.roll(on, 60, axis=1) & ~on   # the soil strip between rows, about half a spacing away
+    assert exg[on].mean() > exg[beside].mean()

@@ -119,3 +119,13 @@ def test_a_bad_extra_aspect_is_refused(data: Path, tmp_path: Path, capsys, extra
     assert train.main(argv) == 2
     err = capsys.readouterr().err
     assert "--extra-aspect" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("flag,value", [("--grey", "1.5"), ("--mount", "-0.1"), ("--hard-sun", "nan"),
+                                        ("--camera", "2")])
+def test_a_probability_out_of_range_is_refused(data: Path, tmp_path: Path, capsys, flag: str, value: str) -> None:
+    assert train.main(["--data", str(data / "crdld"), flag, value, "--out", str(tmp_path / "r"),
+                       "--spec", "tiny", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and flag in err and "[0, 1]" in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()  # refused before anything is written
