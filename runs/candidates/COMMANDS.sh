@@ -257,3 +257,34 @@ bash runs/candidates/score.sh foldg2 runs/foldg2/final.pt   # ran on last.pt: th
 bash runs/s26/mix.sh
 python3 runs/candidates/compare.py runs/candidates/gd4-s25/suite/suite.json \
   runs/candidates/{foldg2,fgf-30n2048,fggf-30n2048,fggf-30n512,gdx-50n2048,gdx-50avg}/suite/suite.json > runs/candidates/compare-fggf.txt
+
+# round 21 (2026-12-24, twenty-seventh session, the same kind of CPU; a fresh VM: pseudo-labels and renders rebuilt as
+# round 1 made them, 226 and 956, and the shipped gd4 rescored to the digit of gd4-s25: val 0.747 / 0.951 / 0.968 /
+# 0.992 / 1.03 deg). The `sparse` render profile (young, gappy sugar beet among stones and weeds, mostly hard sun):
+edge-render-set --out /work/data/render-sparse1 --profile sparse --seed 1 --start 0 --count 300
+edge-render-set --out /work/data/render-sparse1 --profile sparse --seed 1 --start 300 --count 600
+# sparse1 = foldg2's recipe and seed with those frames in the extra pool (runs/sparse1/COMMAND.txt); foldg2 is its control
+bash runs/candidates/score.sh sparse1 runs/sparse1/last.pt
+bash runs/candidates/score.sh sparse1-e5 runs/sparse1/best.pt
+# round 20's fold-lineage soup with sparse1 in foldg2's place: fgsf-30n2048 / n512 (fggf-30n2048 / n512's counterparts)
+for r in fold1 foldg1; do git show ab4163f:runs/$r/final.pt > runs/$r/final.pt; done
+bash runs/s27/sparse_lineage.sh
+python3 runs/candidates/compare.py runs/candidates/gd4-s25/suite/suite.json \
+  runs/candidates/{foldg2,sparse1,sparse1-e5,fggf-30n2048,fggf-30n512,fgsf-30n2048,fgsf-30n512}/suite/suite.json > runs/candidates/compare-fgsf.txt
+python runs/s26/centre_angle_tail.py gd4-s25 sparse1 sparse1-e5 fgsf-30n2048 fgsf-30n512 > runs/s27/centre-angle-tail.txt
+# sparse1 on the full suite, exported as a shipped model is (--calib-n 200); gd4's is runs/s26/suite-full-gd4-s25
+bash runs/s27/fullsuite.sh sparse1 runs/sparse1/last.pt
+# sparse2 = foldg1's recipe and seed with the same sparse frames (runs/sparse2/COMMAND.txt); foldg1 is its control
+bash runs/candidates/score.sh sparse2 runs/sparse2/last.pt
+python3 runs/candidates/compare.py runs/candidates/gd4-s25/suite/suite.json \
+  runs/candidates/{foldg1,sparse2,foldg2,sparse1}/suite/suite.json > runs/candidates/compare-sparse.txt
+# sparse1's closed loop, seed 1 of the ship grid, on its ship export (what runs/ship-gd4.sh step 4 does for a new model)
+PYTHONPATH=$PWD SIM_EXTRA="--model /work/cand/sparse1/ship-models/croprow_unet_int8.onnx" runs/sim/ship_grid.sh sp1s 1
+# seeds 2 and 3 of both headland runs for sparse1 (after seed 1's curved headland failed): all four pass
+M=/work/cand/sparse1/ship-models/croprow_unet_int8.onnx
+for s in 2 3; do
+  printf '%s\n' "sp1s-headland-r30-s$s --distance 60 --radius 30 --speed 1 --seed $s --headland --latency-ms 180 --model $M" \
+    "sp1s-headland-r0-s$s --distance 60 --radius 0 --speed 1 --seed $s --headland --latency-ms 180 --model $M" > /tmp/eor/sp1s-hl-s$s
+  PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/sp1s-hl-s$s &
+done; wait
+python runs/sim/ship_summary.py sp1s gd4s30 > runs/s27/sim-summary-sp1s.md
