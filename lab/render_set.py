@@ -23,6 +23,9 @@ Profiles
     beet (small plants, often missing, long gaps in the rows) among many stones and weeds, mostly under
     hard sun (sharp cast shadows, glare), seen from mounts near the CRDLD camera's (0.45-0.9 m,
     pitch 18-35 deg, roll +-3 deg, HFOV 60-80 deg).
+    ``headland``: randomised for training, the end of the row: a ``dr`` field whose crop rows all end
+    0.5-12 m ahead of the camera (``FieldParams.row_end_s``), bare soil and weeds beyond, so the label
+    lines stop at the last plant of each row, as the end-of-row tracker reads the mask.
 
 Labelled rows: as in CRDLD, the rows the robot works between: those whose straight fit meets the
 image bottom within [-0.35 W, 1.35 W] (CRDLD labels 2-5 such rows per image and none near the horizon
@@ -48,7 +51,7 @@ from lab.render import Field, FieldParams, FieldRenderer, RenderError, _pose_on_
 
 # (append only: a profile's position seeds its frames)
 PROFILES = ("dr", "maize", "lettuce", "beet-late", "wide-canopy", "narrow-rows", "dense-weeds", "other-cameras",
-            "sparse")
+            "sparse", "headland")
 RENDER_SIZE = (640, 360)      # rendered frame (16:9), squashed to OUT_SIZE like CRDLD
 OUT_SIZE = 512
 BOTTOM_RANGE = (-0.35, 1.35)  # labelled rows: x at the image bottom within this share of the width
@@ -129,9 +132,19 @@ def sparse_sample(rng: np.random.Generator) -> tuple[FieldParams, CameraMount, f
                                                                                  "hard_sun": float(rng.random())}
 
 
+HEADLAND_AHEAD_M = (0.5, 12.0)  # ``headland``: where the rows end, m of arc length ahead of the camera
+
+
+def headland_sample(rng: np.random.Generator) -> tuple[FieldParams, CameraMount, float, float, dict]:
+    """(field, mount, roll deg, hfov deg, extras) for one ``headland`` frame: a ``dr`` frame whose rows end
+    ``extras["end_ahead_m"]`` ahead of the camera (``render_one`` sets ``row_end_s`` from the pose)."""
+    params, mount, roll, hfov, extra = dr_sample(rng)
+    return params, mount, roll, hfov, {**extra, "end_ahead_m": float(rng.uniform(*HEADLAND_AHEAD_M))}
+
+
 # the randomised profiles: their sampler and the share of their frames with sharp cast shadows and glare (the fixed
 # suite profiles get neither)
-RANDOM_PROFILES = {"dr": (dr_sample, 0.25), "sparse": (sparse_sample, 0.6)}
+RANDOM_PROFILES = {"dr": (dr_sample, 0.25), "sparse": (sparse_sample, 0.6), "headland": (headland_sample, 0.25)}
 
 
 _FIXED: dict[str, dict] = {
@@ -207,9 +220,11 @@ def render_one(profile: str, seed: int, index: int) -> tuple[np.ndarray, np.ndar
     sample, hard_sun_share = RANDOM_PROFILES.get(profile, (None, 0.0))
     params, mount, roll, hfov, extra = sample(rng) if sample else fixed_sample(profile, rng)
     intr = _intrinsics(hfov)
+    s = float(rng.uniform(2.0, 40.0))  # the camera's arc length along row 0, m
+    if "end_ahead_m" in extra:
+        params = params.model_copy(update={"row_end_s": s + extra["end_ahead_m"]})
     field = Field(params, seed=seed * 100003 + index)
     ren = FieldRenderer(field, intr, mount)
-    s = float(rng.uniform(2.0, 40.0))
     pose = _pose_on_field(params, s, float(rng.uniform(-0.45, 0.45)) * params.row_spacing_m,
                           math.radians(float(rng.uniform(-8, 8))))
     r = ren.render(pose, frame=index)
