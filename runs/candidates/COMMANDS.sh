@@ -288,3 +288,48 @@ for s in 2 3; do
   PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/sp1s-hl-s$s &
 done; wait
 python runs/sim/ship_summary.py sp1s gd4s30 > runs/s27/sim-summary-sp1s.md
+
+# round 22 (2026-12-24, twenty-eighth session, a fresh 2-core VM; pseudo-labels, dr and sparse renders rebuilt as
+# rounds 1 and 21 made them: 226, 956, 600; the shipped gd4 rescored: val to the digit of gd4-s25, suite within 1e-5)
+bash runs/candidates/score.sh gd4-s28 --onnx edge/models/croprow_unet_int8.onnx
+# the `headland` render profile (dr fields whose rows end 0.5-12 m ahead, labels stopping at the last plant)
+edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --start 0 --count 200
+edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --start 200 --count 400
+# ends1 = sparse1's recipe and seed with those 376 frames in the extra pool (runs/ends1/COMMAND.txt); sparse1 is its
+# control. First checks: the round score, then the ship export through the curved headland that sparse1 failed
+bash runs/s28/first_checks.sh ends1 runs/ends1/last.pt
+python3 runs/candidates/compare.py runs/candidates/gd4-s28/suite/suite.json \
+  runs/candidates/{sparse1,ends1}/suite/suite.json > runs/candidates/compare-ends.txt
+# does a mask stop at the last plant? held-out headland renders (seed 2), the ship exports (--calib-n 200, as
+# first_checks.sh makes them; foldg2's and sparse1's from their final.pt the same way)
+git show ab4163f:runs/foldg2/final.pt > runs/foldg2/final.pt
+for r in foldg2 sparse1; do
+  edge-export runs/$r/final.pt --out /work/cand/$r/ship-models --calib ../shared/crdld/unlabelled/image --calib-n 200 \
+    --val ../shared/crdld/val --name $r > /work/cand/$r-export.json
+done
+python runs/s28/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
+  $(for r in foldg2 sparse1 ends1; do echo $r=/work/cand/$r/ship-models/croprow_unet_int8.onnx; done)
+# ends2 = sparse1 fine-tuned with 953 headland frames (runs/ends2/COMMAND.txt)
+edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --start 400 --count 700
+edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --start 700 --count 1000
+bash runs/s28/first_checks.sh ends2 runs/ends2/last.pt
+# ends2's headland seeds 1-3 (radius 0) and 2-3 (radius 30) on its ship export: all pass
+M=/work/cand/ends2/ship-models/croprow_unet_int8.onnx
+for s in 1 2 3; do echo "ends2-headland-r0-s$s --distance 60 --radius 0 --speed 1 --seed $s --headland --latency-ms 180 --model $M"; done > /tmp/eor/e2
+for s in 2 3; do echo "ends2-headland-r30-s$s --distance 60 --radius 30 --speed 1 --seed $s --headland --latency-ms 180 --model $M"; done >> /tmp/eor/e2
+PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/e2
+python runs/sim/ship_summary.py ends2 gd4s30 > runs/s28/sim-summary-ends2.md
+python runs/s28/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
+  $(for r in foldg2 sparse1 ends1 ends2; do echo $r=/work/cand/$r/ship-models/croprow_unet_int8.onnx; done) > runs/s28/row-end-leak.txt
+# round 22b: 0.5 gd4 + 0.5 sparse1 (gds-50n2048), its first checks and row-end leak
+bash runs/s28/mix_sparse.sh
+python3 runs/candidates/compare.py runs/candidates/gd4-s28/suite/suite.json \
+  runs/candidates/{sparse1,ends1,ends2,gds-50n2048}/suite/suite.json > runs/candidates/compare-ends.txt
+python runs/s28/headland_masks.py gd4=edge/models/croprow_unet_int8.onnx \
+  $(for r in sparse1 ends1 gds-50n2048; do echo $r=/work/cand/$r/ship-models/croprow_unet_int8.onnx; done) > runs/s28/headland-masks.txt
+# gds-50n2048 on the full suite (exported as a shipped model is) and seed 1 of the closed-loop ship grid (a copy of
+# its ship export, so the suite's re-export cannot change the file under the runs)
+cp /work/cand/gds-50n2048/ship-models/croprow_unet_int8.onnx /work/cand/gds-grid.onnx
+bash runs/s27/fullsuite.sh gds-50n2048 /work/cand/gds-50n2048/run/best.pt runs/s28 &
+PYTHONPATH=$PWD SIM_EXTRA="--model /work/cand/gds-grid.onnx" runs/sim/ship_grid.sh gdss 1 &
+wait

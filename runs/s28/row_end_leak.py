@@ -1,0 +1,66 @@
+"""Issue 15: does a model's mask stop where the crop rows stop? On held-out ``headland`` renders (seed 2; training
+used seed 1), each frame's rows end 0.5-12 m ahead; its label stops at the last plant, and the same frame's label with
+the end moved out of sight (``lab.render_set.HEADLAND_AHEAD_M`` patched, the same draws) gives the rows' continuation
+past the end. Per model (the runtime's ``Pipeline.mask``, threshold from the model card), over all frames:
+
+  on_row  share of the labelled row pixels (before the end) with mask >= threshold within 2 px
+  leak    share of the continuation past the end (from 12 px beyond the last plant on) with mask >= threshold:
+          the rows a model draws on where no plant grows, which the end-of-row tracker reads as rows going on
+
+    python runs/s28/row_end_leak.py [--frames N] NAME=MODEL.onnx ...   (repo root, venv active)
+"""
+from __future__ import annotations
+
+import argparse
+
+import cv2
+import numpy as np
+
+import lab.render_set as rs
+from edge.config import load_config
+from edge.pipeline import Pipeline
+
+
+def frame_pair(i: int, seed: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(image, label, continuation past the end, end metres ahead) of held-out headland frame ``i``."""
+    img, lab, rec = rs.render_one("headland", seed, i)
+    keep = rs.HEADLAND_AHEAD_M
+    rs.HEADLAND_AHEAD_M = (1000.0, 1000.0)
+    try:
+        _, lab_far, _ = rs.render_one("headland", seed, i)
+    finally:
+        rs.HEADLAND_AHEAD_M = keep
+    on = lab > 127
+    near_end = cv2.dilate(on.astype(np.uint8), np.ones((25, 25), np.uint8)) > 0   # 12 px past the last plant
+    return img, on, (lab_far > 127) & ~near_end, rec["end_ahead_m"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--frames", type=int, default=40)
+    ap.add_argument("models", nargs="+", help="NAME=MODEL.onnx")
+    a = ap.parse_args()
+    pipes = {}
+    for spec in a.models:
+        name, path = spec.split("=", 1)
+        pipes[name] = Pipeline(load_config(None, overrides={"model": {"path": path}}))
+    tot = {k: np.zeros(4) for k in pipes}   # on hits, on px, leak hits, leak px
+    near = {k: np.zeros(2) for k in pipes}  # leak within 4 m ends only
+    for i in range(a.frames):
+        img, on, past, ahead = frame_pair(i)
+        for k, p in pipes.items():
+            m = p.mask(img)
+            m = cv2.resize(m, (on.shape[1], on.shape[0]), interpolation=cv2.INTER_LINEAR)
+            hit = cv2.dilate((m >= p.threshold).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+            tot[k] += [(hit & on).sum(), on.sum(), (hit & past).sum(), past.sum()]
+            if ahead <= 4.0:
+                near[k] += [(hit & past).sum(), past.sum()]
+    print(f"{a.frames} held-out headland frames (seed 2), ends 0.5-12 m ahead")
+    print("| model | on_row | leak (all) | leak (ends <= 4 m ahead) |")
+    print("|---|---|---|---|")
+    for k, t in tot.items():
+        print(f"| {k} | {t[0] / max(t[1], 1):.3f} | {t[2] / max(t[3], 1):.3f} | {near[k][0] / max(near[k][1], 1):.3f} |")
+
+
+if __name__ == "__main__":
+    main()
