@@ -309,7 +309,8 @@ for r in foldg2 sparse1; do
 done
 python runs/s28/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
   $(for r in foldg2 sparse1 ends1; do echo $r=/work/cand/$r/ship-models/croprow_unet_int8.onnx; done)
-# ends2 = sparse1 fine-tuned with 953 headland frames (runs/ends2/COMMAND.txt)
+# ends2 = sparse1 fine-tuned with 953 headland frames (runs/ends2/COMMAND.txt); sparse1's weights are in history only
+git show 1585c0c:runs/sparse1/final.pt > runs/sparse1/final.pt
 edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --start 400 --count 700
 edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --start 700 --count 1000
 bash runs/s28/first_checks.sh ends2 runs/ends2/last.pt
