@@ -307,7 +307,7 @@ for r in foldg2 sparse1; do
   edge-export runs/$r/final.pt --out /work/cand/$r/ship-models --calib ../shared/crdld/unlabelled/image --calib-n 200 \
     --val ../shared/crdld/val --name $r > /work/cand/$r-export.json
 done
-python runs/s28/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
+python runs/candidates/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
   $(for r in foldg2 sparse1 ends1; do echo $r=/work/cand/$r/ship-models/croprow_unet_int8.onnx; done)
 # ends2 = sparse1 fine-tuned with 953 headland frames (runs/ends2/COMMAND.txt); sparse1's weights are in history only
 git show 1585c0c:runs/sparse1/final.pt > runs/sparse1/final.pt
@@ -320,7 +320,7 @@ for s in 1 2 3; do echo "ends2-headland-r0-s$s --distance 60 --radius 0 --speed 
 for s in 2 3; do echo "ends2-headland-r30-s$s --distance 60 --radius 30 --speed 1 --seed $s --headland --latency-ms 180 --model $M"; done >> /tmp/eor/e2
 PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/e2
 python runs/sim/ship_summary.py ends2 gd4s30 > runs/s28/sim-summary-ends2.md
-python runs/s28/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
+python runs/candidates/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
   $(for r in foldg2 sparse1 ends1 ends2; do echo $r=/work/cand/$r/ship-models/croprow_unet_int8.onnx; done) > runs/s28/row-end-leak.txt
 # round 22b: 0.5 gd4 + 0.5 sparse1 (gds-50n2048), its first checks and row-end leak
 bash runs/s28/mix_sparse.sh

@@ -1,6 +1,6 @@
 #!/bin/bash
 # Score one issue-15 candidate as every round does (runs/candidates/COMMANDS.sh): INT8 export, val in colour, the
-# 20-image suite, the fixtures and greyscale val.
+# 20-image suite, the fixtures, greyscale val and (from round 22) the row-end leak (row_end_leak.py).
 #   bash runs/candidates/score.sh NAME CHECKPOINT [int8|fp32]   export CHECKPOINT, then score it
 #   bash runs/candidates/score.sh NAME --onnx MODEL.onnx         score an exported model as it is (e.g. the shipped
 #                                                               edge/models/croprow_unet_int8.onnx on this CPU)
@@ -37,3 +37,5 @@ edge-suite ../shared/crdld/val --out $out/suite --limit 20 --rendered 20 --rende
 edge-eval fixtures --model "$model" --mode tiles --no-baseline --out $e/eval-fixtures --no-progress > $out/eval-fixtures.txt
 edge-eval ../shared/crdld/val --transform grey --model "$model" --mode tiles --no-baseline --out $e/eval-val-grey \
   --no-progress > $out/eval-val-grey.txt
+# (from round 22) how much row the mask draws past a row end, on 40 held-out headland renders
+python runs/candidates/row_end_leak.py --frames 40 "$name=$model" > $out/row-end-leak.txt

@@ -10,4 +10,4 @@ set -euo pipefail
 edge-soup runs/gd4-30/best.pt runs/sparse1/final.pt --alpha 0.5 --out /work/cand/gds-50n2048/run \
   --data ../shared/crdld --extra /work/data/pseudo1 --recalib 2048
 bash runs/s28/first_checks.sh gds-50n2048 /work/cand/gds-50n2048/run/best.pt
-python runs/s28/row_end_leak.py --frames 40 gds-50n2048=/work/cand/gds-50n2048/ship-models/croprow_unet_int8.onnx | tail -1
+python runs/candidates/row_end_leak.py --frames 40 gds-50n2048=/work/cand/gds-50n2048/ship-models/croprow_unet_int8.onnx | tail -1

@@ -7,7 +7,7 @@ past the end. Per model (the runtime's ``Pipeline.mask``, threshold from the mod
   leak    share of the continuation past the end (from 12 px beyond the last plant on) with mask >= threshold:
           the rows a model draws on where no plant grows, which the end-of-row tracker reads as rows going on
 
-    python runs/s28/row_end_leak.py [--frames N] NAME=MODEL.onnx ...   (repo root, venv active)
+    python runs/candidates/row_end_leak.py [--frames N] NAME=MODEL.onnx ...   (repo root, venv active)
 """
 from __future__ import annotations
 
