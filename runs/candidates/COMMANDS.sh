@@ -334,3 +334,13 @@ cp /work/cand/gds-50n2048/ship-models/croprow_unet_int8.onnx /work/cand/gds-grid
 bash runs/s27/fullsuite.sh gds-50n2048 /work/cand/gds-50n2048/run/best.pt runs/s28 &
 PYTHONPATH=$PWD SIM_EXTRA="--model /work/cand/gds-grid.onnx" runs/sim/ship_grid.sh gdss 1 &
 wait
+# seeds 2 and 3 of both headland runs for gds-50n2048 (all four pass), then the summary beside gd4's
+M=/work/cand/gds-grid.onnx
+for s in 2 3; do
+  printf '%s\n' "gdss-headland-r30-s$s --distance 60 --radius 30 --speed 1 --seed $s --headland --latency-ms 180 --model $M" \
+    "gdss-headland-r0-s$s --distance 60 --radius 0 --speed 1 --seed $s --headland --latency-ms 180 --model $M" > /tmp/eor/gdss-hl-s$s
+  PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/gdss-hl-s$s &
+done; wait
+python runs/sim/ship_summary.py gdss gd4s30 > runs/s28/sim-summary-gdss.md
+# the row-end leak of the shipped gd4 as score.sh now records it
+python runs/candidates/row_end_leak.py --frames 40 gd4-s28=edge/models/croprow_unet_int8.onnx > runs/candidates/gd4-s28/row-end-leak.txt
