@@ -281,12 +281,8 @@ python3 runs/candidates/compare.py runs/candidates/gd4-s25/suite/suite.json \
 # sparse1's closed loop, seed 1 of the ship grid, on its ship export (what runs/ship-gd4.sh step 4 does for a new model)
 PYTHONPATH=$PWD SIM_EXTRA="--model /work/cand/sparse1/ship-models/croprow_unet_int8.onnx" runs/sim/ship_grid.sh sp1s 1
 # seeds 2 and 3 of both headland runs for sparse1 (after seed 1's curved headland failed): all four pass
-M=/work/cand/sparse1/ship-models/croprow_unet_int8.onnx
-for s in 2 3; do
-  printf '%s\n' "sp1s-headland-r30-s$s --distance 60 --radius 30 --speed 1 --seed $s --headland --latency-ms 180 --model $M" \
-    "sp1s-headland-r0-s$s --distance 60 --radius 0 --speed 1 --seed $s --headland --latency-ms 180 --model $M" > /tmp/eor/sp1s-hl-s$s
-  PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/sp1s-hl-s$s &
-done; wait
+# (ran as the loop that runs/sim/headland_seeds.sh, written in round 22, now holds)
+PYTHONPATH=$PWD runs/sim/headland_seeds.sh sp1s /work/cand/sparse1/ship-models/croprow_unet_int8.onnx 2 3
 python runs/sim/ship_summary.py sp1s gd4s30 > runs/s27/sim-summary-sp1s.md
 
 # round 22 (2026-12-24, twenty-eighth session, a fresh 2-core VM; pseudo-labels, dr and sparse renders rebuilt as
@@ -335,12 +331,7 @@ bash runs/s27/fullsuite.sh gds-50n2048 /work/cand/gds-50n2048/run/best.pt runs/s
 PYTHONPATH=$PWD SIM_EXTRA="--model /work/cand/gds-grid.onnx" runs/sim/ship_grid.sh gdss 1 &
 wait
 # seeds 2 and 3 of both headland runs for gds-50n2048 (all four pass), then the summary beside gd4's
-M=/work/cand/gds-grid.onnx
-for s in 2 3; do
-  printf '%s\n' "gdss-headland-r30-s$s --distance 60 --radius 30 --speed 1 --seed $s --headland --latency-ms 180 --model $M" \
-    "gdss-headland-r0-s$s --distance 60 --radius 0 --speed 1 --seed $s --headland --latency-ms 180 --model $M" > /tmp/eor/gdss-hl-s$s
-  PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/gdss-hl-s$s &
-done; wait
+PYTHONPATH=$PWD runs/sim/headland_seeds.sh gdss /work/cand/gds-grid.onnx 2 3
 python runs/sim/ship_summary.py gdss gd4s30 > runs/s28/sim-summary-gdss.md
 # the row-end leak of the shipped gd4 as score.sh now records it
 python runs/candidates/row_end_leak.py --frames 40 gd4-s28=edge/models/croprow_unet_int8.onnx > runs/candidates/gd4-s28/row-end-leak.txt
