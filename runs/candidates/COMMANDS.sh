@@ -311,10 +311,8 @@ edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --
 edge-render-set --out /work/data/render-headland1 --profile headland --seed 1 --start 700 --count 1000
 bash runs/s28/first_checks.sh ends2 runs/ends2/last.pt
 # ends2's headland seeds 1-3 (radius 0) and 2-3 (radius 30) on its ship export: all pass
-M=/work/cand/ends2/ship-models/croprow_unet_int8.onnx
-for s in 1 2 3; do echo "ends2-headland-r0-s$s --distance 60 --radius 0 --speed 1 --seed $s --headland --latency-ms 180 --model $M"; done > /tmp/eor/e2
-for s in 2 3; do echo "ends2-headland-r30-s$s --distance 60 --radius 30 --speed 1 --seed $s --headland --latency-ms 180 --model $M"; done >> /tmp/eor/e2
-PYTHONPATH=$PWD runs/sim/run_eor.sh /tmp/eor/e2
+# (ran as one run_eor.sh list; headland_seeds.sh gives the same runs: r30-s1's JSON from first_checks.sh is skipped)
+PYTHONPATH=$PWD runs/sim/headland_seeds.sh ends2 /work/cand/ends2/ship-models/croprow_unet_int8.onnx 1 2 3
 python runs/sim/ship_summary.py ends2 gd4s30 > runs/s28/sim-summary-ends2.md
 python runs/candidates/row_end_leak.py --frames 40 gd4=edge/models/croprow_unet_int8.onnx \
   $(for r in foldg2 sparse1 ends1 ends2; do echo $r=/work/cand/$r/ship-models/croprow_unet_int8.onnx; done) > runs/s28/row-end-leak.txt

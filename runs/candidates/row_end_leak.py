@@ -7,11 +7,14 @@ past the end. Per model (the runtime's ``Pipeline.mask``, threshold from the mod
   leak    share of the continuation past the end (from 12 px beyond the last plant on) with mask >= threshold:
           the rows a model draws on where no plant grows, which the end-of-row tracker reads as rows going on
 
-    python runs/candidates/row_end_leak.py [--frames N] NAME=MODEL.onnx ...   (repo root, venv active)
+    python runs/candidates/row_end_leak.py [--frames N] [--cache FILE.npz] NAME=MODEL.onnx ...   (repo root, venv active)
+
+--cache keeps the rendered frames (the same for every model) in FILE.npz, so a later call does not render them again.
 """
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -35,9 +38,24 @@ def frame_pair(i: int, seed: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return img, on, (lab_far > 127) & ~near_end, rec["end_ahead_m"]
 
 
+def frames(n: int, cache: Path | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
+    """``frame_pair`` of frames 0 .. n-1, from ``cache`` when it holds them (rendered and saved there otherwise)."""
+    if cache is not None and cache.is_file():
+        z = np.load(cache)
+        if len(z["ahead"]) == n:
+            return list(zip(z["img"], z["on"], z["past"], z["ahead"].tolist(), strict=True))
+    out = [frame_pair(i) for i in range(n)]
+    if cache is not None:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(cache, img=np.stack([f[0] for f in out]), on=np.stack([f[1] for f in out]),
+                 past=np.stack([f[2] for f in out]), ahead=np.array([f[3] for f in out]))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=40)
+    ap.add_argument("--cache", type=Path, help="keep the rendered frames in this .npz (reused when it holds --frames)")
     ap.add_argument("models", nargs="+", help="NAME=MODEL.onnx")
     a = ap.parse_args()
     pipes = {}
@@ -46,8 +64,7 @@ def main() -> None:
         pipes[name] = Pipeline(load_config(None, overrides={"model": {"path": path}}))
     tot = {k: np.zeros(4) for k in pipes}   # on hits, on px, leak hits, leak px
     near = {k: np.zeros(2) for k in pipes}  # leak within 4 m ends only
-    for i in range(a.frames):
-        img, on, past, ahead = frame_pair(i)
+    for img, on, past, ahead in frames(a.frames, a.cache):
         for k, p in pipes.items():
             m = p.mask(img)
             m = cv2.resize(m, (on.shape[1], on.shape[0]), interpolation=cv2.INTER_LINEAR)

@@ -38,4 +38,4 @@ edge-eval fixtures --model "$model" --mode tiles --no-baseline --out $e/eval-fix
 edge-eval ../shared/crdld/val --transform grey --model "$model" --mode tiles --no-baseline --out $e/eval-val-grey \
   --no-progress > $out/eval-val-grey.txt
 # (from round 22) how much row the mask draws past a row end, on 40 held-out headland renders
-python runs/candidates/row_end_leak.py --frames 40 "$name=$model" > $out/row-end-leak.txt
+python runs/candidates/row_end_leak.py --frames 40 --cache /work/data/headland-leak-40.npz "$name=$model" > $out/row-end-leak.txt
