@@ -333,3 +333,17 @@ PYTHONPATH=$PWD runs/sim/headland_seeds.sh gdss /work/cand/gds-grid.onnx 2 3
 python runs/sim/ship_summary.py gdss gd4s30 > runs/s28/sim-summary-gdss.md
 # the row-end leak of the shipped gd4 as score.sh now records it
 python runs/candidates/row_end_leak.py --frames 40 gd4-s28=edge/models/croprow_unet_int8.onnx > runs/candidates/gd4-s28/row-end-leak.txt
+# round 23 (twenty-ninth session, 2026-12-24): (a) 0.3 gd4 + 0.7 sparse1 (gds-70n2048), first checks;
+# (b) sparse1's recipe and seed without the fold stem (sparse3, runs/sparse3/COMMAND.txt), its last and best epochs
+git show 1585c0c:runs/sparse1/final.pt > runs/sparse1/final.pt
+bash runs/s29/mix_sparse70.sh
+bash <(grep -v '^#' runs/sparse3/COMMAND.txt)   # the training run (background; wait for its 6 epochs)
+bash runs/candidates/score.sh sparse3 runs/sparse3/last.pt
+bash runs/candidates/score.sh sparse3-e3 runs/sparse3/best.pt
+bash runs/s29/mix_sparse3.sh     # (c) 0.5 gd4 + 0.5 sparse3-e3, one architecture (gd3-50n2048)
+bash runs/s29/gds_avg.sh         # (d) gds-50n2048's weights with the parents' BN statistics averaged (gds-50avg)
+python3 runs/candidates/compare.py runs/candidates/gd4-s28/suite/suite.json \
+  runs/candidates/{gds-50n2048,sparse1,gds-70n2048,sparse3,sparse3-e3,gd3-50n2048,gds-50avg}/suite/suite.json > runs/s29/compare-round23.txt
+# (e) gds-50avg's ship checks that fit the session: full suite beside seed 1 of the closed-loop grid, and the cost
+bash runs/s29/gds_avg_ship_checks.sh
+python runs/candidates/infer_ab.py edge/models/croprow_unet_int8.onnx /work/cand/gdsavg-grid.onnx > runs/s29/infer-ab-gdsa.txt
