@@ -150,6 +150,24 @@ def _extras(args: dict) -> str:
     return " " + "; ".join(parts) + "." if parts else ""
 
 
+def _architecture(spec: dict) -> str:
+    """The card's sentence for a ``UNetSpec`` dict: levels, channels, context, strip and fold layers, input and
+    output sides (px)."""
+    n_ctx = int(spec.get("context", 0))
+    ctx = (f"; {n_ctx} dilated residual context layers after the bottleneck (dilations "
+           f"{', '.join(str(2 ** (i + 1)) for i in range(n_ctx))}: 3x3 conv to half the channels, BN, ReLU, 1x1 conv back, "
+           f"added to the input)" if n_ctx else "")
+    strips = (", a strip-pooling layer at the bottleneck (every cell gets the means of its column and its image row)"
+              if int(spec.get("strips", 0)) else "")
+    side = int(spec["input_size"])
+    fold = (f"; a learned 2x2 stride-2 fold stem to {spec['fold']} planes in front, so the U-Net runs at "
+            f"{side // 2} px while every input pixel is read" if int(spec.get("fold", 0)) else "")
+    out = f"at half the input side ({side // 2}x{side // 2})" if fold else "at the same size"
+    return (f"U-Net, {spec['levels']} levels, {spec['base']} base channels (doubling per level), conv-BN-ReLU x2 per "
+            f"level{ctx}{strips}{fold}, bilinear upsampling, sigmoid output; input 3x{side}x{side} RGB "
+            f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability {out}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=Path, default=Path("edge/models"))
@@ -181,15 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, m in card["models"].items():
         md.append(f"| `{name}` | {m['precision']} | {m['bytes']:,} | `{m['sha256']}` |")
     spec = card["spec"]
-    n_ctx = int(spec.get("context", 0))
-    ctx = (f"; {n_ctx} dilated residual context layers after the bottleneck (dilations "
-           f"{', '.join(str(2 ** (i + 1)) for i in range(n_ctx))}: 3x3 conv to half the channels, BN, ReLU, 1x1 conv back, "
-           f"added to the input)" if n_ctx else "")
     md += ["", "The runtime default is the INT8 model (`edge/config.py: ModelConfig.path`).", "",
            "## Model", "",
-           f"U-Net, {spec['levels']} levels, {spec['base']} base channels (doubling per level), conv-BN-ReLU x2 per "
-           f"level{ctx}, bilinear upsampling, sigmoid output; input 3x{spec['input_size']}x{spec['input_size']} RGB "
-           f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability at the same size; "
+           f"{_architecture(spec)}; "
            f"{args.get('parameters', 0):,} parameters. Mask threshold {card['threshold']} (chosen on val by `edge-train` or `edge-soup`). "
            f"ONNX opset {card['onnx_opset']}, dynamic batch; max |torch - ONNX| = {card['torch_onnx_max_abs_diff']:.1e}.", "",
            "## Training", ""]

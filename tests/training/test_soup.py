@@ -211,3 +211,15 @@ def test_model_card_describes_a_shared_ancestor_once(tmp_path: Path) -> None:
     assert f"`{base}`: its run `{base.parent}` is described above." in md
     assert f"### Initialisation: `{b.parent}`" in md  # a sibling is still described in full
     assert model_card._parent_run(base)[0] == f"### Initialisation: `{base.parent}`"  # no shared state between cards
+
+
+def test_model_card_describes_a_fold_stem_and_its_output_side() -> None:
+    """A fold-stem net (the shipped edge-ctx4f) reads 512 px and writes a 256 px mask: the card says both."""
+    from export.model import SPECS
+    from export.model_card import _architecture
+
+    text = _architecture(SPECS["edge-ctx4f"].to_dict())
+    assert "input 3x512x512" in text and "fold stem to 4 planes" in text and "(256x256)" in text
+    assert "4 dilated residual context layers" in text
+    plain = _architecture(SPECS["edge-ctx4"].to_dict())
+    assert "fold" not in plain and "at the same size" in plain and "input 3x256x256" in plain
