@@ -347,3 +347,8 @@ python3 runs/candidates/compare.py runs/candidates/gd4-s28/suite/suite.json \
 # (e) gds-50avg's ship checks that fit the session: full suite beside seed 1 of the closed-loop grid, and the cost
 bash runs/s29/gds_avg_ship_checks.sh
 python runs/candidates/infer_ab.py edge/models/croprow_unet_int8.onnx /work/cand/gdsavg-grid.onnx > runs/s29/infer-ab-gdsa.txt
+# (f) seeds 2 and 3 of the ship grid for gds-50avg's ship export (both seeds at once; each seed's second list was
+# restarted with the curved runs first, runs/s29/gds_avg_seeds23_prio.sh), then shipped by runs/ship-gds.sh
+bash runs/s29/gds_avg_seeds23.sh
+bash runs/s29/gds_avg_seeds23_prio.sh
+bash runs/ship-gds.sh
