@@ -26,7 +26,7 @@ edge-export runs/gds-50/best.pt --out edge/models --calib ../shared/crdld/unlabe
 runs/eval_model.sh
 #    (that run: edge-suite ../shared/crdld/val --out /work/cand/gds-50avg/suite-full --rendered 20 --render-dir
 #    /work/data/suite-render --model <the same file> --no-progress, by runs/s27/fullsuite.sh; its tables are copied)
-cmp -s edge/models/croprow_unet_int8.onnx /work/cand/gdsavg-grid.onnx   # the file the suite and the closed loop ran
+test "$(sha256sum edge/models/croprow_unet_int8.onnx | cut -c1-12)" = 21d7ee3368ab   # the file the suite and the closed loop ran
 mkdir -p runs/suite-full
 cp runs/s29/suite-full-gds-50avg/{report.md,suite.json,suite.png} runs/suite-full/
 python3 runs/candidates/compare.py runs/s26/suite-full-gd4-s25/suite.json runs/suite-full/suite.json > runs/suite-full-compare.txt
