@@ -214,11 +214,18 @@ def _cut_converging(lines: list[np.ndarray], min_gap_px: float) -> list[np.ndarr
     return out
 
 
-def render_one(profile: str, seed: int, index: int) -> tuple[np.ndarray, np.ndarray, dict]:
-    """(image 512x512 BGR, label 512x512 0/255, params record) of frame ``index``."""
+def render_one(profile: str, seed: int, index: int,
+               end_ahead_m: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(image 512x512 BGR, label 512x512 0/255, params record) of frame ``index``. ``end_ahead_m`` (``headland``
+    only) puts the rows' end that far ahead instead of the drawn distance, every other draw the same: e.g. 1000 m
+    gives the frame's rows without their end."""
     rng = np.random.default_rng([seed, PROFILES.index(profile), index])
     sample, hard_sun_share = RANDOM_PROFILES.get(profile, (None, 0.0))
     params, mount, roll, hfov, extra = sample(rng) if sample else fixed_sample(profile, rng)
+    if end_ahead_m is not None:
+        if "end_ahead_m" not in extra:
+            raise ValueError(f"end_ahead_m is for the headland profile, not {profile!r}")
+        extra = {**extra, "end_ahead_m": float(end_ahead_m)}
     intr = _intrinsics(hfov)
     s = float(rng.uniform(2.0, 40.0))  # the camera's arc length along row 0, m
     if "end_ahead_m" in extra:

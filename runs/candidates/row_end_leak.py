@@ -1,6 +1,6 @@
 """Issue 15: does a model's mask stop where the crop rows stop? On held-out ``headland`` renders (seed 2; training
 used seed 1), each frame's rows end 0.5-12 m ahead; its label stops at the last plant, and the same frame's label with
-the end moved out of sight (``lab.render_set.HEADLAND_AHEAD_M`` patched, the same draws) gives the rows' continuation
+the end moved out of sight (``render_one(..., end_ahead_m=1000.0)``, the same draws) gives the rows' continuation
 past the end. Per model (the runtime's ``Pipeline.mask``, threshold from the model card), over all frames:
 
   on_row  share of the labelled row pixels (before the end) with mask >= threshold within 2 px
@@ -19,20 +19,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-import lab.render_set as rs
 from edge.config import load_config
 from edge.pipeline import Pipeline
+from lab.render_set import render_one
 
 
 def frame_pair(i: int, seed: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(image, label, continuation past the end, end metres ahead) of held-out headland frame ``i``."""
-    img, lab, rec = rs.render_one("headland", seed, i)
-    keep = rs.HEADLAND_AHEAD_M
-    rs.HEADLAND_AHEAD_M = (1000.0, 1000.0)
-    try:
-        _, lab_far, _ = rs.render_one("headland", seed, i)
-    finally:
-        rs.HEADLAND_AHEAD_M = keep
+    img, lab, rec = render_one("headland", seed, i)
+    _, lab_far, _ = render_one("headland", seed, i, end_ahead_m=1000.0)
     on = lab > 127
     near_end = cv2.dilate(on.astype(np.uint8), np.ones((25, 25), np.uint8)) > 0   # 12 px past the last plant
     return img, on, (lab_far > 127) & ~near_end, rec["end_ahead_m"]

@@ -67,15 +67,12 @@ def test_sparse_frames_are_young_gappy_beet_with_labels_on_the_plants() -> None:
     assert exg[on].mean() > exg[beside].mean()
 
 
-def test_headland_labels_stop_at_the_last_plant(monkeypatch) -> None:
+def test_headland_labels_stop_at_the_last_plant() -> None:
     """``headland``: the rows end ``end_ahead_m`` ahead of the camera and their labels stop there; the same
     frame with the end moved out of sight labels the rows on, and is the same image near the camera."""
-    import lab.render_set as rs
-
     img, lab, rec = render_one("headland", 1, 0)   # the end 3.5 m ahead: in view
     assert 0.5 <= rec["end_ahead_m"] <= 12.0 and rec["field"]["row_end_s"] is not None
-    monkeypatch.setattr(rs, "HEADLAND_AHEAD_M", (1000.0, 1000.0))
-    img_far, lab_far, rec_far = render_one("headland", 1, 0)
+    img_far, lab_far, rec_far = render_one("headland", 1, 0, end_ahead_m=1000.0)
     on, on_far = lab > 127, lab_far > 127
     assert on.sum() < 0.8 * on_far.sum()             # the labels are cut ...
     assert (on & ~on_far).sum() < 0.01 * on.sum()    # ... not moved
