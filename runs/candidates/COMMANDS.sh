@@ -352,3 +352,12 @@ python runs/candidates/infer_ab.py edge/models/croprow_unet_int8.onnx /work/cand
 bash runs/s29/gds_avg_seeds23.sh
 bash runs/s29/gds_avg_seeds23_prio.sh
 bash runs/ship-gds.sh
+# round 24 (thirtieth session, 2026-12-24): two fine-tunes of the shipped gds and three averages with it, BN
+# statistics averaged (runs/candidates/mix.sh); (a) sparse4 = sparse1's recipe from gds, (b) fold3 = fold1's
+# distillation recipe from gds, taught by it
+bash <(grep -v '^#' runs/sparse4/COMMAND.txt)   # the training run (background; wait for its 6 epochs)
+bash runs/s30/round24a.sh                       # sparse4 scored, gds2-50avg = 0.5 gds + 0.5 sparse4
+bash <(grep -v '^#' runs/fold3/COMMAND.txt)     # the training run (background; wait for its 4 epochs)
+bash runs/s30/round24b.sh                       # fold3 scored, gdf3-50avg, gdsf-50avg; runs/s30/compare-round24.txt
+# the paper-size U-Net against the shipped model in one run (README's speed ratio), quiet machine
+edge-bench --replay fixtures/ --frames 60 --compare paper --json runs/s30/bench-compare-paper.json --no-progress > runs/s30/bench-compare-paper.txt
