@@ -359,5 +359,6 @@ bash <(grep -v '^#' runs/sparse4/COMMAND.txt)   # the training run (background; 
 bash runs/s30/round24a.sh                       # sparse4 scored, gds2-50avg = 0.5 gds + 0.5 sparse4
 bash <(grep -v '^#' runs/fold3/COMMAND.txt)     # the training run (background; wait for its 4 epochs)
 bash runs/s30/round24b.sh                       # fold3 scored, gdf3-50avg, gdsf-50avg; runs/s30/compare-round24.txt
+bash runs/s30/round24c.sh                       # layer-wise mixes lmFS, lmSF; runs/s30/compare-round24c.txt
 # the paper-size U-Net against the shipped model in one run (README's speed ratio), quiet machine
 edge-bench --replay fixtures/ --frames 60 --compare paper --json runs/s30/bench-compare-paper.json --no-progress > runs/s30/bench-compare-paper.txt
