@@ -147,6 +147,8 @@ def _extras(args: dict) -> str:
     if args.get("teacher"):
         parts.append(f"consistency distillation from `{args['teacher']}` ({100 * float(args.get('distill', 0)):.0f} % "
                      "of the loss: the teacher's output on the same view before the light and camera changes)")
+        if args.get("extra_teacher") and args["extra_teacher"] != args["teacher"]:
+            parts.append(f"the extra folders' views taught by `{args['extra_teacher']}` instead")
     return " " + "; ".join(parts) + "." if parts else ""
 
 

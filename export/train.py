@@ -7,7 +7,9 @@ towards the teacher's output on the same view before the light-and-camera augmen
 crop, mount and plants, the original colours): ``(1 - W) label loss + W teacher loss``. The net then
 learns to see under dusk, greyscale, hard sun or another camera what the teacher sees in the clean
 frame, and keeps the teacher's behaviour on clean frames (consistency distillation). The teacher loss
-is plain BCE against the teacher's probabilities (its minimum is the teacher's output itself).
+is plain BCE against the teacher's probabilities (its minimum is the teacher's output itself). With
+``--extra-teacher E.pt`` as well, the views from the ``--extra`` folders (renders, pseudo-labels) take
+their teacher target from E instead (two specialists taught into one net, each on its own images).
 
 Writes to ``--out``: ``last.pt`` (every epoch; resumed automatically), ``best.pt`` (best val
 IoU at the best threshold), ``log.jsonl`` (one line per epoch: train/val loss, val IoU,
@@ -200,8 +202,27 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          "target (consistency distillation; see --distill)")
     ap.add_argument("--distill", type=float, default=0.5,
                     help="with --teacher: weight W of the teacher target, loss = (1 - W) label loss + W teacher loss")
+    ap.add_argument("--extra-teacher", type=Path, default=None,
+                    help="with --teacher: the teacher of the views from the --extra folders (default: --teacher for every view)")
     ap.add_argument("--no-progress", action="store_true")
     return ap.parse_args(argv)
+
+
+@torch.no_grad()
+def _teacher_targets(teacher: UNet, extra_teacher: UNet, scenes: list[np.ndarray], is_extra: np.ndarray) -> torch.Tensor:
+    """Teacher probabilities (N, 1, out, out) for ``scenes`` (the views before the light-and-camera
+    augmentation): ``extra_teacher``'s where ``is_extra``, ``teacher``'s elsewhere; each teacher sees its
+    scenes at its own input size (area-resized, as the runtime would)."""
+    if extra_teacher is teacher:  # one teacher: one batch (the single-teacher runs' exact targets)
+        return torch.sigmoid(teacher(_to_tensor(scenes, teacher.spec.input_size)))
+    out: list[torch.Tensor | None] = [None] * len(scenes)
+    for t, pick in ((teacher, ~is_extra), (extra_teacher, is_extra)):
+        where = np.flatnonzero(pick)
+        if len(where):
+            probs = torch.sigmoid(t(_to_tensor([scenes[i] for i in where], t.spec.input_size)))
+            for j, i in enumerate(where):
+                out[i] = probs[j]
+    return torch.stack(out)  # type: ignore[arg-type]
 
 
 def _layers_added(n: int, kind: str = "context") -> str:
@@ -226,6 +247,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.extra_aspect is not None and not (args.extra and _finite_range(args.extra_aspect)):
         print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders", file=sys.stderr)
         return 2
+    if args.extra_teacher is not None and (args.teacher is None or not args.extra):
+        print("edge-train: --extra-teacher needs --teacher and --extra folders", file=sys.stderr)
+        return 2
     torch.set_num_threads(args.threads)
     spec = SPECS[args.spec]
     size = spec.input_size
@@ -242,22 +266,30 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as e:
         print(f"edge-train: {e}", file=sys.stderr)
         return 2
-    teacher = None
+    teacher = extra_teacher = None
     if args.teacher is not None:
         if not 0 < args.distill <= 1:
             print("edge-train: --distill must be in (0, 1]", file=sys.stderr)
             return 2
-        try:
-            teacher = load_net(args.teacher)[0].to(memory_format=torch.channels_last)
-        except CHECKPOINT_ERRORS as e:
-            print(f"edge-train: --teacher {args.teacher}: {e}", file=sys.stderr)
-            return 2
-        if teacher.spec.output_size != spec.output_size:
-            print(f"edge-train: --teacher {args.teacher}: output size {teacher.spec.output_size} px, the net's is "
-                  f"{spec.output_size}", file=sys.stderr)
-            return 2
-        for p in teacher.parameters():
-            p.requires_grad_(False)
+        teachers = []
+        for flag, path in (("--teacher", args.teacher), ("--extra-teacher", args.extra_teacher)):
+            if path is None:
+                teachers.append(None)
+                continue
+            try:
+                t = load_net(path)[0].to(memory_format=torch.channels_last)
+            except CHECKPOINT_ERRORS as e:
+                print(f"edge-train: {flag} {path}: {e}", file=sys.stderr)
+                return 2
+            if t.spec.output_size != spec.output_size:
+                print(f"edge-train: {flag} {path}: output size {t.spec.output_size} px, the net's is "
+                      f"{spec.output_size}", file=sys.stderr)
+                return 2
+            for p in t.parameters():
+                p.requires_grad_(False)
+            teachers.append(t)
+        teacher, extra_teacher = teachers
+        extra_teacher = extra_teacher or teacher
     n_extra = len(tr_imgs) - n_main
     per_epoch_extra = n_extra
     if args.extra_share is not None:
@@ -339,9 +371,7 @@ def main(argv: list[str] | None = None) -> int:
             logits = net(x)
             loss = loss_fn(logits, y, args.loss, args.pos_weight)
             if teacher is not None:
-                with torch.no_grad():
-                    # the teacher sees the scene at its own input size (area-resized, as the runtime would)
-                    target = torch.sigmoid(teacher(_to_tensor([im for im, _ in scenes], teacher.spec.input_size)))
+                target = _teacher_targets(teacher, extra_teacher, [im for im, _ in scenes], idx >= n_main)
                 # plain BCE: its minimum is the teacher's probability itself (calibration and threshold carry over)
                 loss = (1 - args.distill) * loss + args.distill * F.binary_cross_entropy_with_logits(logits, target)
             opt.zero_grad(set_to_none=True)

@@ -98,3 +98,59 @@ def test_val_transform_grey_scores_and_chooses_on_grey_val(data: Path, tmp_path:
     assert rec["val_loss"] == pytest.approx(grey["val_loss"], rel=1e-5)
     assert abs(colour["val_loss"] - grey["val_loss"]) > 1e-4  # the transform changed what was scored
     assert "(greyscale val IoU" in "\n".join(_parent_run(tmp_path / "grey" / "last.pt"))
+
+
+def test_each_view_takes_its_own_teachers_target() -> None:
+    """--extra-teacher: the views from the --extra folders are taught by the extra teacher, the others by
+    --teacher, each teacher seeing its views at its own input size; one teacher is one batch."""
+    from export.model import SPECS
+
+    torch.manual_seed(0)
+    a, b = UNet(SPECS["tiny"]).eval(), UNet(SPECS["tiny"]).eval()
+    with torch.no_grad():
+        for p in b.parameters():
+            p.add_(0.3 * torch.randn_like(p))
+    rng = np.random.default_rng(0)
+    scenes = [rng.integers(0, 256, (64, 64, 3), dtype=np.uint8) for _ in range(5)]
+    is_extra = np.array([False, True, True, False, True])
+    got = train._teacher_targets(a, b, scenes, is_extra)
+    with torch.no_grad():
+        want_a = torch.sigmoid(a(train._to_tensor(scenes, 64)))
+        want_b = torch.sigmoid(b(train._to_tensor(scenes, 64)))
+    assert got.shape == want_a.shape
+    for i, e in enumerate(is_extra):
+        torch.testing.assert_close(got[i], (want_b if e else want_a)[i])
+    assert not torch.allclose(want_a, want_b, atol=1e-3)  # the two teachers differ, so the choice was seen
+    assert torch.equal(train._teacher_targets(a, a, scenes, is_extra), want_a)
+
+
+def test_the_extra_teacher_needs_a_teacher_and_extra_folders(data: Path, tmp_path: Path, capsys) -> None:
+    common = ["--data", str(data), "--spec", "tiny", "--batch", "4", "--no-progress", "--epochs", "1", "--seed", "2"]
+    assert train.main([*common, "--out", str(tmp_path / "t")]) == 0
+    teacher = str(tmp_path / "t" / "last.pt")
+    capsys.readouterr()
+    assert train.main([*common, "--out", str(tmp_path / "r"), "--extra-teacher", teacher,
+                       "--extra", str(data / "val")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--extra-teacher" in err and len(err.splitlines()) == 1
+    assert train.main([*common, "--out", str(tmp_path / "r"), "--teacher", teacher, "--extra-teacher", teacher]) == 2
+    assert "--extra" in capsys.readouterr().err
+    assert train.main([*common, "--out", str(tmp_path / "r"), "--teacher", teacher, "--extra", str(data / "val"),
+                       "--extra-teacher", str(tmp_path / "missing.pt")]) == 2
+    assert "missing.pt" in capsys.readouterr().err
+    assert not (tmp_path / "r" / "args.json").exists()
+    # both teachers in one run: it trains, and the record names both
+    assert train.main([*common, "--out", str(tmp_path / "two"), "--teacher", teacher, "--extra", str(data / "val"),
+                       "--extra-teacher", teacher, "--distill", "0.7"]) == 0
+    args = json.loads((tmp_path / "two" / "args.json").read_text())
+    assert args["teacher"] == teacher and args["extra_teacher"] == teacher
+
+
+def test_the_card_names_the_extra_teacher() -> None:
+    from export.model_card import _extras
+
+    base = {"extra": ["renders"], "extra_share": 0.2, "teacher": "runs/gds-50/best.pt", "distill": 0.7}
+    assert "taught by" not in _extras(base)
+    assert "taught by" not in _extras({**base, "extra_teacher": "runs/gds-50/best.pt"})
+    line = _extras({**base, "extra_teacher": "runs/sparse4/last.pt"})
+    assert "`runs/gds-50/best.pt`" in line and "views taught by `runs/sparse4/last.pt` instead" in line
