@@ -289,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
                 p.requires_grad_(False)
             teachers.append(t)
         teacher, extra_teacher = teachers
-        extra_teacher = extra_teacher or teacher
+        extra_teacher = teacher if extra_teacher is None else extra_teacher
     n_extra = len(tr_imgs) - n_main
     per_epoch_extra = n_extra
     if args.extra_share is not None:
