@@ -362,3 +362,6 @@ bash runs/s30/round24b.sh                       # fold3 scored, gdf3-50avg, gdsf
 bash runs/s30/round24c.sh                       # layer-wise mixes lmFS, lmSF; runs/s30/compare-round24c.txt
 # the paper-size U-Net against the shipped model in one run (README's speed ratio), quiet machine
 edge-bench --replay fixtures/ --frames 60 --compare paper --json runs/s30/bench-compare-paper.json --no-progress > runs/s30/bench-compare-paper.txt
+# round 25 (thirtieth session): two specialists taught into one net (edge-train --extra-teacher), from gds
+bash <(grep -v '^#' runs/amal1/COMMAND.txt)     # the training run (background; wait for its 4 epochs)
+bash runs/s30/round25.sh                        # amal1 scored, gda1-50avg; runs/s30/compare-round25.txt
