@@ -4,12 +4,7 @@
 # three-way average 0.5 gds + 0.25 sparse4 + 0.25 fold3 (`gdsf-50avg`: the two fine-tunes averaged first), BN
 # statistics averaged throughout. Repository root, venv active; after round24a.sh.
 set -euo pipefail
-python - <<'PY'
-import torch  # the last epoch's weights without the optimiser
-c = torch.load("runs/fold3/last.pt", map_location="cpu", weights_only=False)
-torch.save({k: v for k, v in c.items() if k != "optim"}, "/work/cand/parents/fold3.pt")
-print(c["epoch"])
-PY
+python runs/candidates/weights_only.py runs/fold3/last.pt /work/cand/parents/fold3.pt
 bash runs/candidates/score.sh fold3 /work/cand/parents/fold3.pt
 bash runs/candidates/mix.sh gdf3-50avg runs/gds-50/best.pt /work/cand/parents/fold3.pt 0.5 0
 edge-soup /work/cand/parents/sparse4.pt /work/cand/parents/fold3.pt --alpha 0.5 --out /work/cand/sf3-50avg/run \
