@@ -161,10 +161,10 @@ def _architecture(spec: dict) -> str:
            f"added to the input)" if n_ctx else "")
     strips = (", a strip-pooling layer at the bottleneck (every cell gets the means of its column and its image row)"
               if int(spec.get("strips", 0)) else "")
-    side = int(spec["input_size"])
-    fold = (f"; a learned 2x2 stride-2 fold stem to {spec['fold']} planes in front, so the U-Net runs at "
-            f"{side // 2} px while every input pixel is read" if int(spec.get("fold", 0)) else "")
-    out = f"at half the input side ({side // 2}x{side // 2})" if fold else "at the same size"
+    side, planes = int(spec["input_size"]), int(spec.get("fold", 0))
+    fold = (f"; a learned 2x2 stride-2 fold stem to {planes} planes in front, so the U-Net runs at "
+            f"{side // 2} px while every input pixel is read" if planes else "")
+    out = f"at half the input side ({side // 2}x{side // 2})" if planes else "at the same size"
     return (f"U-Net, {spec['levels']} levels, {spec['base']} base channels (doubling per level), conv-BN-ReLU x2 per "
             f"level{ctx}{strips}{fold}, bilinear upsampling, sigmoid output; input 3x{side}x{side} RGB "
             f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability {out}")

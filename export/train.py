@@ -215,14 +215,29 @@ def _teacher_targets(teacher: UNet, extra_teacher: UNet, scenes: list[np.ndarray
     scenes at its own input size (area-resized, as the runtime would)."""
     if extra_teacher is teacher:  # one teacher: one batch (the single-teacher runs' exact targets)
         return torch.sigmoid(teacher(_to_tensor(scenes, teacher.spec.input_size)))
-    out: list[torch.Tensor | None] = [None] * len(scenes)
+    out = None
     for t, pick in ((teacher, ~is_extra), (extra_teacher, is_extra)):
         where = np.flatnonzero(pick)
         if len(where):
             probs = torch.sigmoid(t(_to_tensor([scenes[i] for i in where], t.spec.input_size)))
-            for j, i in enumerate(where):
-                out[i] = probs[j]
-    return torch.stack(out)  # type: ignore[arg-type]
+            if out is None:
+                out = probs.new_empty((len(scenes), *probs.shape[1:]))
+            out[torch.from_numpy(where)] = probs
+    return out
+
+
+def _load_teacher(flag: str, path: Path, output_size: int) -> UNet:
+    """A frozen teacher net from ``path`` (the ``flag`` it came with); ValueError, naming both, when it is not
+    a checkpoint or its output side is not the student's ``output_size`` px."""
+    try:
+        t = load_net(path)[0].to(memory_format=torch.channels_last)
+    except CHECKPOINT_ERRORS as e:
+        raise ValueError(f"{flag} {path}: {e}") from None
+    if t.spec.output_size != output_size:
+        raise ValueError(f"{flag} {path}: output size {t.spec.output_size} px, the net's is {output_size}")
+    for p in t.parameters():
+        p.requires_grad_(False)
+    return t
 
 
 def _layers_added(n: int, kind: str = "context") -> str:
@@ -271,25 +286,13 @@ def main(argv: list[str] | None = None) -> int:
         if not 0 < args.distill <= 1:
             print("edge-train: --distill must be in (0, 1]", file=sys.stderr)
             return 2
-        teachers = []
-        for flag, path in (("--teacher", args.teacher), ("--extra-teacher", args.extra_teacher)):
-            if path is None:
-                teachers.append(None)
-                continue
-            try:
-                t = load_net(path)[0].to(memory_format=torch.channels_last)
-            except CHECKPOINT_ERRORS as e:
-                print(f"edge-train: {flag} {path}: {e}", file=sys.stderr)
-                return 2
-            if t.spec.output_size != spec.output_size:
-                print(f"edge-train: {flag} {path}: output size {t.spec.output_size} px, the net's is "
-                      f"{spec.output_size}", file=sys.stderr)
-                return 2
-            for p in t.parameters():
-                p.requires_grad_(False)
-            teachers.append(t)
-        teacher, extra_teacher = teachers
-        extra_teacher = teacher if extra_teacher is None else extra_teacher
+        try:
+            teacher = _load_teacher("--teacher", args.teacher, spec.output_size)
+            extra_teacher = (teacher if args.extra_teacher in (None, args.teacher)
+                             else _load_teacher("--extra-teacher", args.extra_teacher, spec.output_size))
+        except ValueError as e:
+            print(f"edge-train: {e}", file=sys.stderr)
+            return 2
     n_extra = len(tr_imgs) - n_main
     per_epoch_extra = n_extra
     if args.extra_share is not None:
