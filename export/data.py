@@ -66,6 +66,24 @@ def load_split(split_dir: Path, size: int = 512, limit: int | None = None) -> tu
     return imgs, labs
 
 
+def load_images(folder: Path, size: int = 512, limit: int | None = None) -> np.ndarray:
+    """The images of ``folder`` (its image/ subfolder if it has one), natural name order, resized to
+    (N, size, size, 3) BGR uint8 as ``load_split``'s; ValueError naming the file that does not read."""
+    folder = Path(folder)
+    img_dir = folder / "image" if (folder / "image").is_dir() else folder
+    if not img_dir.is_dir():
+        raise FileNotFoundError(f"{folder}: no such folder")
+    paths = sorted((p for p in img_dir.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS), key=lambda p: natural_key(p.name))
+    paths = paths[:limit]
+    imgs = np.empty((len(paths), size, size, 3), np.uint8)
+    for i, p in enumerate(paths):
+        im = cv2.imread(str(p), cv2.IMREAD_COLOR)
+        if im is None:
+            raise ValueError(f"{p}: unreadable image")
+        imgs[i] = cv2.resize(im, (size, size), interpolation=cv2.INTER_AREA) if im.shape[:2] != (size, size) else im
+    return imgs
+
+
 @dataclass(frozen=True)
 class AugmentSpec:
     """Probabilities and ranges of the field augmentation (all applied on BGR uint8)."""

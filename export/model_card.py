@@ -149,6 +149,10 @@ def _extras(args: dict) -> str:
                      "of the loss: the teacher's output on the same view before the light and camera changes)")
         if args.get("extra_teacher") and args["extra_teacher"] != args["teacher"]:
             parts.append(f"the extra folders' views taught by `{args['extra_teacher']}` instead")
+    if args.get("unlabelled"):
+        parts.append(f"{args.get('unlabelled_per_epoch')} of {args.get('unlabelled_images')} unlabelled frames from "
+                     + ", ".join(f"`{u}`" for u in args["unlabelled"]) + " in each epoch, taught by the teacher alone "
+                     "(no label term)")
     return " " + "; ".join(parts) + "." if parts else ""
 
 

@@ -10,6 +10,9 @@ frame, and keeps the teacher's behaviour on clean frames (consistency distillati
 is plain BCE against the teacher's probabilities (its minimum is the teacher's output itself). With
 ``--extra-teacher E.pt`` as well, the views from the ``--extra`` folders (renders, pseudo-labels) take
 their teacher target from E instead (two specialists taught into one net, each on its own images).
+With ``--unlabelled DIR`` (images without labels, e.g. CRDLD's unlabelled frames) those views are taught
+by the teacher alone (noisy-student self-training on every frame, not only the ones a fan check keeps):
+the label loss is taken over the labelled views of a batch, the teacher loss over all of them.
 
 Writes to ``--out``: ``last.pt`` (every epoch; resumed automatically), ``best.pt`` (best val
 IoU at the best threshold), ``log.jsonl`` (one line per epoch: train/val loss, val IoU,
@@ -34,7 +37,15 @@ from tqdm import tqdm
 
 from edge.inference import preprocess
 from export.conditions import greyscale
-from export.data import AugmentSpec, augment_appearance, augment_geometry, eval_view, label_rows, load_split
+from export.data import (
+    AugmentSpec,
+    augment_appearance,
+    augment_geometry,
+    eval_view,
+    label_rows,
+    load_images,
+    load_split,
+)
 from export.model import CHECKPOINT_ERRORS, SPECS, UNet, UNetSpec, count_parameters, init_state, load_net
 
 LOSSES = ("bce", "focal", "bce_dice", "centre")
@@ -77,6 +88,25 @@ def loss_fn(logits: torch.Tensor, target: torch.Tensor, kind: str, pos_weight: f
         dice = 1 - (2 * inter + 1) / (p.sum(dim=(1, 2, 3)) + target.sum(dim=(1, 2, 3)) + 1)
         return bce + dice.mean()
     raise ValueError(f"unknown loss {kind!r}; choose from {LOSSES}")
+
+
+def batch_loss(logits: torch.Tensor, y: torch.Tensor, labelled: np.ndarray, target: torch.Tensor | None,
+               kind: str, pos_weight: float, distill: float) -> torch.Tensor:
+    """One step's loss: ``loss_fn`` over the views whose ``labelled`` is True (the label of the others is
+    ignored), and with a teacher ``target`` (probabilities, the shape of ``logits``) ``(1 - distill)`` of
+    that plus ``distill`` x plain BCE against the target over every view (its minimum is the teacher's
+    probability itself, so calibration and threshold carry over). A batch with no labelled view has no
+    label term."""
+    if labelled.all():
+        loss = loss_fn(logits, y, kind, pos_weight)
+    elif labelled.any():
+        keep = torch.from_numpy(labelled)
+        loss = loss_fn(logits[keep], y[keep], kind, pos_weight)
+    else:
+        loss = logits.new_zeros(())
+    if target is None:
+        return loss
+    return (1 - distill) * loss + distill * F.binary_cross_entropy_with_logits(logits, target)
 
 
 def lr_at(step: int, total: int, base: float, warmup: int) -> float:
@@ -204,6 +234,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="with --teacher: weight W of the teacher target, loss = (1 - W) label loss + W teacher loss")
     ap.add_argument("--extra-teacher", type=Path, default=None,
                     help="with --teacher: the teacher of the views from the --extra folders (default: --teacher for every view)")
+    ap.add_argument("--unlabelled", type=Path, action="append", default=[],
+                    help="with --teacher: folder(s) of images without labels (image/ inside, or the images themselves) "
+                         "whose views are taught by the teacher alone")
+    ap.add_argument("--unlabelled-share", type=float, default=None,
+                    help="share of each epoch's views drawn from the --unlabelled folders (cycling through them over the "
+                         "epochs); default: all of them in every epoch")
     ap.add_argument("--no-progress", action="store_true")
     return ap.parse_args(argv)
 
@@ -265,6 +301,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.extra_teacher is not None and (args.teacher is None or not args.extra):
         print("edge-train: --extra-teacher needs --teacher and --extra folders", file=sys.stderr)
         return 2
+    if args.unlabelled and args.teacher is None:
+        print("edge-train: --unlabelled needs --teacher (its views have no label, only the teacher's target)", file=sys.stderr)
+        return 2
+    if args.unlabelled_share is not None and not (args.unlabelled and 0 <= args.unlabelled_share < 1):
+        print("edge-train: --unlabelled-share must be in [0, 1) and needs --unlabelled folders", file=sys.stderr)
+        return 2
     torch.set_num_threads(args.threads)
     spec = SPECS[args.spec]
     size = spec.input_size
@@ -278,6 +320,10 @@ def main(argv: list[str] | None = None) -> int:
         for extra in args.extra:
             ei, el = load_split(extra, limit=args.limit)
             tr_imgs, tr_labs = np.concatenate([tr_imgs, ei]), np.concatenate([tr_labs, el])
+        n_labelled = len(tr_imgs)
+        for folder in args.unlabelled:  # after every labelled image: indices from n_labelled on
+            ui = load_images(folder, limit=args.limit)
+            tr_imgs, tr_labs = np.concatenate([tr_imgs, ui]), np.concatenate([tr_labs, np.zeros(ui.shape[:3], np.uint8)])
     except (FileNotFoundError, ValueError) as e:
         print(f"edge-train: {e}", file=sys.stderr)
         return 2
@@ -293,19 +339,26 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as e:
             print(f"edge-train: {e}", file=sys.stderr)
             return 2
-    n_extra = len(tr_imgs) - n_main
+    n_extra, n_unl = n_labelled - n_main, len(tr_imgs) - n_labelled
+    if args.unlabelled and n_unl == 0:
+        print(f"edge-train: --unlabelled {', '.join(map(str, args.unlabelled))}: no images", file=sys.stderr)
+        return 2
     per_epoch_extra = n_extra
     if args.extra_share is not None:
         if not 0 <= args.extra_share < 1 or (args.extra_share > 0 and n_extra == 0):
             print("edge-train: --extra-share must be in [0, 1) and needs --extra folders with images", file=sys.stderr)
             return 2
         per_epoch_extra = min(n_extra, round(args.extra_share / (1 - args.extra_share) * n_main))
-    rows = label_rows(tr_labs) if args.mount > 0 else None
+    per_epoch_unl = n_unl
+    if args.unlabelled_share is not None:
+        per_epoch_unl = min(n_unl, round(args.unlabelled_share / (1 - args.unlabelled_share) * (n_main + per_epoch_extra)))
+    rows = label_rows(tr_labs[:n_labelled]) if args.mount > 0 else None  # other mounts move labelled rows only
     extra_order = np.random.default_rng([args.seed, 99]).permutation(n_extra)
+    unl_order = np.random.default_rng([args.seed, 98]).permutation(n_unl)
     torch.manual_seed(args.seed)
     net = UNet(spec).to(memory_format=torch.channels_last)
     opt = torch.optim.Adam(net.parameters(), lr=args.lr)
-    steps_per_epoch = math.ceil((n_main + per_epoch_extra) / args.batch)
+    steps_per_epoch = math.ceil((n_main + per_epoch_extra + per_epoch_unl) / args.batch)
     if args.steps_per_epoch:
         steps_per_epoch = min(steps_per_epoch, args.steps_per_epoch)
     total_steps = steps_per_epoch * args.epochs
@@ -340,7 +393,9 @@ def main(argv: list[str] | None = None) -> int:
         (args.out / "args.json").write_text(json.dumps({**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                                                         "extra": [str(e) for e in args.extra], "extra_images": n_extra,
                                                         "extra_per_epoch": per_epoch_extra,
-                                                        "spec_dict": spec.to_dict(), "train_images": len(tr_imgs),
+                                                        "unlabelled": [str(u) for u in args.unlabelled],
+                                                        "unlabelled_images": n_unl, "unlabelled_per_epoch": per_epoch_unl,
+                                                        "spec_dict": spec.to_dict(), "train_images": n_labelled,
                                                         "val_images": len(va_imgs), "parameters": count_parameters(net)}, indent=2))
     aug = AugmentSpec(out_size=size, label_size=spec.output_size, grey=args.grey, mount=args.mount, hard_sun=args.hard_sun, camera=args.camera,
                       area_views=args.area_views)
@@ -352,10 +407,13 @@ def main(argv: list[str] | None = None) -> int:
         rng = np.random.default_rng([args.seed, epoch])
         torch.manual_seed(args.seed * 1000 + epoch)
         if args.extra_share is None:
-            order = rng.permutation(len(tr_imgs))
+            pool = np.arange(n_labelled)
         else:  # all of CRDLD train + the next slice of the extras, cycling
             take = extra_order[(epoch * per_epoch_extra + np.arange(per_epoch_extra)) % max(n_extra, 1)] + n_main
-            order = rng.permutation(np.concatenate([np.arange(n_main), take]).astype(np.int64))
+            pool = np.concatenate([np.arange(n_main), take])
+        if n_unl:  # + the next slice of the unlabelled frames, cycling
+            pool = np.concatenate([pool, unl_order[(epoch * per_epoch_unl + np.arange(per_epoch_unl)) % n_unl] + n_labelled])
+        order = rng.permutation(pool.astype(np.int64))
         net.train()
         t0, run_loss = time.time(), []
         bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{args.epochs}", disable=args.no_progress,
@@ -364,19 +422,19 @@ def main(argv: list[str] | None = None) -> int:
             idx = order[s * args.batch:(s + 1) * args.batch]
             scenes, views = [], []  # per image: scene, then light and camera (the draw order of export.data.augment)
             for i in idx:
-                a = aug_extra if i >= n_main else aug
-                scenes.append(augment_geometry(tr_imgs[i], tr_labs[i], a, rng, None if rows is None else rows[i]))
+                a = aug_extra if n_main <= i < n_labelled else aug
+                scenes.append(augment_geometry(tr_imgs[i], tr_labs[i], a, rng,
+                                               None if rows is None or i >= n_labelled else rows[i]))
                 views.append(augment_appearance(scenes[-1][0], a, rng))
             x = _to_tensor(views, size)
             y = torch.from_numpy(np.stack([lb for _, lb in scenes])[:, None].astype(np.float32))
             for g in opt.param_groups:
                 g["lr"] = lr_at(epoch * steps_per_epoch + s, total_steps, args.lr, warmup=steps_per_epoch)
             logits = net(x)
-            loss = loss_fn(logits, y, args.loss, args.pos_weight)
-            if teacher is not None:
-                target = _teacher_targets(teacher, extra_teacher, [im for im, _ in scenes], idx >= n_main)
-                # plain BCE: its minimum is the teacher's probability itself (calibration and threshold carry over)
-                loss = (1 - args.distill) * loss + args.distill * F.binary_cross_entropy_with_logits(logits, target)
+            labelled = idx < n_labelled
+            target = None if teacher is None else _teacher_targets(
+                teacher, extra_teacher, [im for im, _ in scenes], (idx >= n_main) & labelled)
+            loss = batch_loss(logits, y, labelled, target, args.loss, args.pos_weight, args.distill)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

@@ -154,3 +154,59 @@ def test_the_card_names_the_extra_teacher() -> None:
     assert "taught by" not in _extras({**base, "extra_teacher": "runs/gds-50/best.pt"})
     line = _extras({**base, "extra_teacher": "runs/sparse4/last.pt"})
     assert "`runs/gds-50/best.pt`" in line and "views taught by `runs/sparse4/last.pt` instead" in line
+
+
+def test_the_batch_loss_ignores_the_labels_of_unlabelled_views() -> None:
+    """--unlabelled: the label loss is over the labelled views only, the teacher's over all of them; the
+    placeholder label of an unlabelled view changes nothing."""
+    torch.manual_seed(0)
+    logits = torch.randn(4, 1, 16, 16)
+    y = (torch.rand(4, 1, 16, 16) > 0.8).float()
+    target = torch.rand(4, 1, 16, 16)
+    labelled = np.array([True, False, True, False])
+    keep = torch.from_numpy(labelled)
+    got = train.batch_loss(logits, y, labelled, target, "bce_dice", 3.0, 0.7)
+    want = (0.3 * train.loss_fn(logits[keep], y[keep], "bce_dice", 3.0)
+            + 0.7 * torch.nn.functional.binary_cross_entropy_with_logits(logits, target))
+    torch.testing.assert_close(got, want)
+    y2 = y.clone()
+    y2[~keep] = 1 - y2[~keep]
+    torch.testing.assert_close(train.batch_loss(logits, y2, labelled, target, "bce_dice", 3.0, 0.7), got)
+    everything = np.ones(4, bool)
+    torch.testing.assert_close(train.batch_loss(logits, y, everything, None, "bce_dice", 3.0, 0.7),
+                               train.loss_fn(logits, y, "bce_dice", 3.0))
+    torch.testing.assert_close(train.batch_loss(logits, y, ~everything, target, "bce_dice", 3.0, 0.7),
+                               0.7 * torch.nn.functional.binary_cross_entropy_with_logits(logits, target))
+
+
+def test_unlabelled_frames_are_taught_by_the_teacher(data: Path, tmp_path: Path, capsys) -> None:
+    """--unlabelled DIR: refused in one line (exit 2) without --teacher, with a share but no folders, or with an
+    empty folder; with a teacher its frames join each epoch (the share of the views asked for) and the record
+    counts them."""
+    common = ["--data", str(data), "--spec", "tiny", "--batch", "4", "--no-progress", "--epochs", "1", "--seed", "4"]
+    unl = tmp_path / "unl" / "image"
+    unl.mkdir(parents=True)
+    import shutil
+    for p in (data / "val" / "image").iterdir():
+        shutil.copy(p, unl / p.name)
+    assert train.main([*common, "--out", str(tmp_path / "r"), "--unlabelled", str(unl.parent)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--unlabelled" in err and "--teacher" in err and len(err.splitlines()) == 1
+    assert train.main([*common, "--out", str(tmp_path / "t")]) == 0
+    teacher = str(tmp_path / "t" / "last.pt")
+    assert train.main([*common, "--out", str(tmp_path / "r"), "--teacher", teacher, "--unlabelled-share", "0.2"]) == 2
+    assert "--unlabelled-share" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert train.main([*common, "--out", str(tmp_path / "r"), "--teacher", teacher,
+                       "--unlabelled", str(tmp_path / "empty")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "empty" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "r" / "args.json").exists()
+    # 8 train images + a third of the views from the 4 frames (round(0.33 / 0.67 * 8) = 4)
+    assert train.main([*common, "--out", str(tmp_path / "s"), "--teacher", teacher, "--distill", "0.5",
+                       "--unlabelled", str(unl.parent), "--unlabelled-share", "0.33"]) == 0
+    args = json.loads((tmp_path / "s" / "args.json").read_text())
+    assert (args["unlabelled_images"], args["unlabelled_per_epoch"], args["train_images"]) == (4, 4, 8)
+    from export.model_card import _extras
+
+    assert "4 of 4 unlabelled frames from" in _extras(args) and "taught by the teacher alone" in _extras(args)
