@@ -365,3 +365,9 @@ edge-bench --replay fixtures/ --frames 60 --compare paper --json runs/s30/bench-
 # round 25 (thirtieth session): two specialists taught into one net (edge-train --extra-teacher), from gds
 bash <(grep -v '^#' runs/amal1/COMMAND.txt)     # the training run (background; wait for its 4 epochs)
 bash runs/s30/round25.sh                        # amal1 scored, gda1-50avg; runs/s30/compare-round25.txt
+# round 26 (thirty-first session, 2026-12-24): noisy-student self-training, CRDLD's 500 unlabelled frames taught by
+# gds alone (edge-train --unlabelled, new); noisy1 = fold3's recipe + them (its control: fold3), noisy2 = fold2's
+# recipe from gds with sparse4's render pool + them
+bash runs/s31/round26.sh                        # waits for noisy1 (bash <(grep -v '^#' runs/noisy1/COMMAND.txt)), starts noisy2, scores both and their half soups with gds; runs/s31/compare-round26.txt
+python runs/candidates/weights_only.py runs/noisy2/best.pt /work/cand/parents/noisy2-e2.pt
+bash runs/candidates/score.sh noisy2-e2 /work/cand/parents/noisy2-e2.pt   # noisy2's best.pt (epoch 2)
