@@ -20,13 +20,18 @@ from export.conditions import draw_label, random_camera, random_hard_sun, random
 _LABEL_EXTS = tuple(sorted(IMAGE_EXTENSIONS))  # label suffixes tried after the image's own
 
 
+def _list_images(folder: Path) -> list[Path]:
+    """The image files of ``folder`` (``edge.source.IMAGE_EXTENSIONS``), in natural name order."""
+    return sorted((p for p in folder.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS), key=lambda p: natural_key(p.name))
+
+
 def list_labelled(data_dir: Path) -> list[tuple[Path, Path | None]]:
     """(image, label or None) of a CRDLD-style folder with image/ and label/, in natural name order."""
     img_dir, lab_dir = data_dir / "image", data_dir / "label"
     if not img_dir.is_dir():
         raise FileNotFoundError(f"{data_dir}: no image/ folder")
     out = []
-    for p in sorted((p for p in img_dir.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS), key=lambda p: natural_key(p.name)):
+    for p in _list_images(img_dir):
         lab = next((lab_dir / (p.stem + e) for e in (p.suffix, *_LABEL_EXTS) if (lab_dir / (p.stem + e)).is_file()), None)
         out.append((p, lab))
     return out
@@ -58,12 +63,18 @@ def load_split(split_dir: Path, size: int = 512, limit: int | None = None) -> tu
     imgs = np.empty((len(pairs), size, size, 3), np.uint8)
     labs = np.empty((len(pairs), size, size), np.uint8)
     for i, (ip, lp) in enumerate(pairs):
-        im = cv2.imread(str(ip), cv2.IMREAD_COLOR)
-        if im is None:
-            raise ValueError(f"{ip}: unreadable image")
-        imgs[i] = cv2.resize(im, (size, size), interpolation=cv2.INTER_AREA) if im.shape[:2] != (size, size) else im
+        imgs[i] = _read_image(ip, size)
         labs[i] = read_label(lp, (size, size))
     return imgs, labs
+
+
+def _read_image(path: Path, size: int) -> np.ndarray:
+    """One image as (size, size, 3) BGR uint8 (area-resized when it is not that size already); ValueError naming
+    the file when it does not read."""
+    im = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if im is None:
+        raise ValueError(f"{path}: unreadable image")
+    return cv2.resize(im, (size, size), interpolation=cv2.INTER_AREA) if im.shape[:2] != (size, size) else im
 
 
 def load_images(folder: Path, size: int = 512, limit: int | None = None) -> np.ndarray:
@@ -73,14 +84,10 @@ def load_images(folder: Path, size: int = 512, limit: int | None = None) -> np.n
     img_dir = folder / "image" if (folder / "image").is_dir() else folder
     if not img_dir.is_dir():
         raise FileNotFoundError(f"{folder}: no such folder")
-    paths = sorted((p for p in img_dir.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS), key=lambda p: natural_key(p.name))
-    paths = paths[:limit]
+    paths = _list_images(img_dir)[:limit]
     imgs = np.empty((len(paths), size, size, 3), np.uint8)
     for i, p in enumerate(paths):
-        im = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if im is None:
-            raise ValueError(f"{p}: unreadable image")
-        imgs[i] = cv2.resize(im, (size, size), interpolation=cv2.INTER_AREA) if im.shape[:2] != (size, size) else im
+        imgs[i] = _read_image(p, size)
     return imgs
 
 

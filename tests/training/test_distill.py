@@ -201,6 +201,11 @@ def test_unlabelled_frames_are_taught_by_the_teacher(data: Path, tmp_path: Path,
                        "--unlabelled", str(tmp_path / "empty")]) == 2
     err = capsys.readouterr().err.strip()
     assert "empty" in err and len(err.splitlines()) == 1
+    (tmp_path / "empty" / "junk.jpg").write_bytes(b"not an image")
+    assert train.main([*common, "--out", str(tmp_path / "r"), "--teacher", teacher,
+                       "--unlabelled", str(tmp_path / "empty")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "junk.jpg" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "r" / "args.json").exists()
     # 8 train images + a third of the views from the 4 frames (round(0.33 / 0.67 * 8) = 4)
     assert train.main([*common, "--out", str(tmp_path / "s"), "--teacher", teacher, "--distill", "0.5",
