@@ -371,3 +371,4 @@ bash runs/s30/round25.sh                        # amal1 scored, gda1-50avg; runs
 bash runs/s31/round26.sh                        # waits for noisy1 (bash <(grep -v '^#' runs/noisy1/COMMAND.txt)), starts noisy2, scores both and their half soups with gds; runs/s31/compare-round26.txt
 python runs/candidates/weights_only.py runs/noisy2/best.pt /work/cand/parents/noisy2-e2.pt
 bash runs/candidates/score.sh noisy2-e2 /work/cand/parents/noisy2-e2.pt   # noisy2's best.pt (epoch 2)
+bash runs/s31/round26c.sh                       # probability ensembles ens-gfs (gds + fold3 + sparse4), ens-fs; runs/s31/compare-round26c.txt
