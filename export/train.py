@@ -276,6 +276,18 @@ def _load_teacher(flag: str, path: Path, output_size: int) -> UNet:
     return t
 
 
+def _per_epoch(n: int, share: float | None, others: int) -> int:
+    """How many of a pool's ``n`` images each epoch takes: all of them without a ``share``, else enough to be
+    ``share`` of the epoch's views beside ``others`` views (at most ``n``)."""
+    return n if share is None else min(n, round(share / (1 - share) * others))
+
+
+def _cycle(order: np.ndarray, epoch: int, k: int, offset: int) -> np.ndarray:
+    """The ``k`` indices a pool gives ``epoch``: the next slice of its permutation ``order``, cycling over the
+    epochs, shifted by the pool's ``offset`` in the training arrays."""
+    return order[(epoch * k + np.arange(k)) % max(len(order), 1)] + offset
+
+
 def _layers_added(n: int, kind: str = "context") -> str:
     return "" if n == 0 else f", {n} {kind} layer{'s' if n > 1 else ''} added"
 
@@ -327,6 +339,10 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as e:
         print(f"edge-train: {e}", file=sys.stderr)
         return 2
+    n_extra, n_unl = n_labelled - n_main, len(tr_imgs) - n_labelled
+    if args.unlabelled and n_unl == 0:
+        print(f"edge-train: --unlabelled {', '.join(map(str, args.unlabelled))}: no images", file=sys.stderr)
+        return 2
     teacher = extra_teacher = None
     if args.teacher is not None:
         if not 0 < args.distill <= 1:
@@ -339,19 +355,11 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as e:
             print(f"edge-train: {e}", file=sys.stderr)
             return 2
-    n_extra, n_unl = n_labelled - n_main, len(tr_imgs) - n_labelled
-    if args.unlabelled and n_unl == 0:
-        print(f"edge-train: --unlabelled {', '.join(map(str, args.unlabelled))}: no images", file=sys.stderr)
+    if args.extra_share is not None and (not 0 <= args.extra_share < 1 or (args.extra_share > 0 and n_extra == 0)):
+        print("edge-train: --extra-share must be in [0, 1) and needs --extra folders with images", file=sys.stderr)
         return 2
-    per_epoch_extra = n_extra
-    if args.extra_share is not None:
-        if not 0 <= args.extra_share < 1 or (args.extra_share > 0 and n_extra == 0):
-            print("edge-train: --extra-share must be in [0, 1) and needs --extra folders with images", file=sys.stderr)
-            return 2
-        per_epoch_extra = min(n_extra, round(args.extra_share / (1 - args.extra_share) * n_main))
-    per_epoch_unl = n_unl
-    if args.unlabelled_share is not None:
-        per_epoch_unl = min(n_unl, round(args.unlabelled_share / (1 - args.unlabelled_share) * (n_main + per_epoch_extra)))
+    per_epoch_extra = _per_epoch(n_extra, args.extra_share, n_main)
+    per_epoch_unl = _per_epoch(n_unl, args.unlabelled_share, n_main + per_epoch_extra)
     rows = label_rows(tr_labs[:n_labelled]) if args.mount > 0 else None  # other mounts move labelled rows only
     extra_order = np.random.default_rng([args.seed, 99]).permutation(n_extra)
     unl_order = np.random.default_rng([args.seed, 98]).permutation(n_unl)
@@ -409,10 +417,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.extra_share is None:
             pool = np.arange(n_labelled)
         else:  # all of CRDLD train + the next slice of the extras, cycling
-            take = extra_order[(epoch * per_epoch_extra + np.arange(per_epoch_extra)) % max(n_extra, 1)] + n_main
-            pool = np.concatenate([np.arange(n_main), take])
+            pool = np.concatenate([np.arange(n_main), _cycle(extra_order, epoch, per_epoch_extra, n_main)])
         if n_unl:  # + the next slice of the unlabelled frames, cycling
-            pool = np.concatenate([pool, unl_order[(epoch * per_epoch_unl + np.arange(per_epoch_unl)) % n_unl] + n_labelled])
+            pool = np.concatenate([pool, _cycle(unl_order, epoch, per_epoch_unl, n_labelled)])
         order = rng.permutation(pool.astype(np.int64))
         net.train()
         t0, run_loss = time.time(), []
