@@ -336,6 +336,9 @@ class Daemon:
                      received: float | None, status: Status | None, final: bool) -> None:
         now_ns = time.time_ns()
         latency = None if received is None else (time.monotonic() - received) * 1e3
+        if result is not None and latency is not None and latency > self.cfg.daemon.max_frame_age_ms:
+            # frozen or slowed while processing, up to this very moment (the lock wait included): out of date
+            est, status, result = self._stale_stop(frame, latency / 1e3, "when its command was ready"), "stale", None
         lim = self.cfg.steering
         msg = steering_message(
             est, robot=self.robot, sequence=self.sequence, frame=frame, frame_id=self.cfg.daemon.frame_id,
@@ -381,15 +384,18 @@ class Daemon:
     def _stop_estimate(self, reason: str) -> SteeringEstimate:
         return self.pipeline.steering.no_camera(time.time_ns(), reason)
 
-    def _stale(self, item: Captured, age_s: float, when: str) -> None:
-        """A stop for a frame too old to steer by (never its own command)."""
+    def _stale_stop(self, frame: Frame, age_s: float, when: str) -> SteeringEstimate:
+        """The stop for ``frame``, ``age_s`` old ``when`` (too old to steer by), counted and logged."""
         self.stale_frames += 1
         limit = self.cfg.daemon.max_frame_age_ms
         if self.stale_frames <= 10 or self.stale_frames % 100 == 0:
-            log.warning("frame %s is %.0f ms old %s (max %g ms): stop (%d stale so far)", item.frame.seq,
+            log.warning("frame %s is %.0f ms old %s (max %g ms): stop (%d stale so far)", frame.seq,
                         age_s * 1e3, when, limit, self.stale_frames)
-        self._send(self._stop_estimate(f"stale frame: {age_s * 1e3:.0f} ms old {when} (max {limit:g} ms)"),
-                   frame=item.frame, received=item.received, status="stale")
+        return self._stop_estimate(f"stale frame: {age_s * 1e3:.0f} ms old {when} (max {limit:g} ms)")
+
+    def _stale(self, item: Captured, age_s: float, when: str) -> None:
+        """A stop for a frame too old to steer by when taken (never its own command)."""
+        self._send(self._stale_stop(item.frame, age_s, when), frame=item.frame, received=item.received, status="stale")
 
     # -- the steps of a frame (on the loop, or on the outbox thread with overlap) -------------------
     def _do(self, job: Any) -> None:
@@ -411,13 +417,10 @@ class Daemon:
                    frame=item.frame, received=item.received, status="fault")
 
     def _publish_result(self, item: Captured, result: Result) -> None:
-        """A processed frame's command, or a stale stop when the frame got too old meanwhile."""
+        """A processed frame's command; ``_send_locked`` turns it into a stale stop when the frame is too old by
+        the time the message is made."""
         self.processed += 1
-        age = time.monotonic() - item.received
-        if age > self.cfg.daemon.max_frame_age_ms / 1e3:  # frozen or slowed while processing: out of date
-            self._stale(item, age, "when its command was ready")
-        else:
-            self._send(result.steering, frame=item.frame, result=result, received=item.received)
+        self._send(result.steering, frame=item.frame, result=result, received=item.received)
 
     def _finish(self, item: Captured, front: Any, waited_s: float) -> None:
         """The outbox half of a frame: rows, row ends, steering, then its message."""

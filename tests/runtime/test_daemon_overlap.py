@@ -132,6 +132,35 @@ def test_messages_keep_their_order_a_late_command_is_a_stale_stop_and_the_final_
     assert any(m.status == "tracking" for m in msgs if m.frame_seq and m.frame_seq > pipeline.failed)
 
 
+def test_a_command_held_up_after_its_frame_was_processed_goes_out_as_a_stale_stop(assets, tmp_path):
+    """The age check is made when the message is made: a frame fresh when its steering was ready, then held up
+    (here: the send lock held 0.5 s, as a freeze or a slow publisher would) never goes out as a command."""
+    port = free_port()
+    daemon, _ = _daemon(assets, port, False, slow_from=10**6, fail_from=10**6)
+    with Child(subscriber_args("croprow/ov1", connect=f"tcp/127.0.0.1:{port}"), stdin=True,
+               log=tmp_path / "sub.log") as sub:
+        thread = threading.Thread(target=daemon.run, daemon=True)
+        thread.start()
+        try:
+            assert sub.wait_for(lambda e: e.get("topic") == "steering" and e["json"]["status"] == "tracking", 30)
+            with daemon._send_lock:
+                time.sleep(0.5)
+            assert sub.wait_for(lambda e: e.get("topic") == "steering" and e["json"]["status"] == "stale", 10)
+            sub.drain(0.5)
+        finally:
+            daemon.stop_event.set()
+            thread.join(5)
+            daemon.shutdown("test over")
+        sub.drain(1.0)
+    msgs = [SteeringMsg.model_validate(e["json"]) for e in sub.events if e.get("topic") == "steering"]
+    moving = [m for m in msgs if m.status in ("tracking", "degraded")]
+    assert moving and all(m.latency_ms is not None and m.latency_ms <= 150.0 for m in moving), \
+        [(m.status, m.latency_ms) for m in msgs if (m.latency_ms or 0) > 150.0]
+    stale = [m for m in msgs if m.status == "stale"]
+    assert stale and all(m.stop and m.linear_speed == 0.0 for m in stale)
+    assert any("when its command was ready" in m.reason for m in stale)
+
+
 def test_outbox_runs_jobs_in_order_and_survives_a_failing_job():
     box = Outbox("t", depth=1)
     done: list[int] = []
