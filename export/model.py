@@ -151,17 +151,50 @@ class ProbabilityHead(nn.Module):
         return torch.sigmoid(self.net(x))
 
 
-#: what ``torch.load`` and ``load_net`` raise on a file that is missing, truncated or not an edge-train checkpoint
+#: what ``torch.load``, ``UNetSpec(**spec)`` and ``load_state_dict`` raise on a file that is missing, truncated
+#: or not an edge-train checkpoint
 CHECKPOINT_ERRORS = (OSError, EOFError, KeyError, RuntimeError, TypeError, ValueError, pickle.UnpicklingError)
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used; the message starts with the file's path, for one line on stderr."""
+
+
+def read_checkpoint(path: Path) -> dict:
+    """The dict of an edge-train / edge-soup checkpoint (``spec``, ``model`` and, from edge-train, ``optim``,
+    ``epoch``, ...) on the CPU. Raises CheckpointError naming ``path`` when the file is missing, truncated, not
+    a torch file or not a checkpoint of these tools."""
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: checkpoint not found") from None
+    except IsADirectoryError:
+        raise CheckpointError(f"{path}: a folder, not a checkpoint file") from None
+    except CHECKPOINT_ERRORS as e:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
+    if not isinstance(ck, dict) or not isinstance(ck.get("model"), dict) or not isinstance(ck.get("spec"), dict):
+        raise CheckpointError(f"{path}: not an edge-train checkpoint (no model weights and spec)")
+    return ck
 
 
 def load_net(path: Path) -> tuple[UNet, dict]:
     """The U-Net of an edge-train / edge-soup checkpoint (its ``spec`` and ``model`` weights) in eval mode,
-    and the checkpoint dict. Raises one of ``CHECKPOINT_ERRORS``."""
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    net = UNet(UNetSpec(**ck["spec"]))
-    net.load_state_dict(ck["model"])
+    and the checkpoint dict. Raises CheckpointError naming ``path``."""
+    ck = read_checkpoint(path)
+    try:
+        net = UNet(UNetSpec(**ck["spec"]))
+        net.load_state_dict(ck["model"])
+    except CHECKPOINT_ERRORS as e:
+        raise CheckpointError(f"{path}: its weights do not fit its spec {ck['spec']} ({load_reason(e)})") from None
     return net.eval(), ck
+
+
+def load_reason(e: BaseException) -> str:
+    """One line for why a checkpoint did not load: torch's ``load_state_dict`` puts its reasons (missing keys,
+    a shape mismatch) on the lines after a header, cut here to the first of them."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    why = lines[1] if len(lines) > 1 and lines[0].startswith("Error(s) in loading") else (lines[0] if lines else "")
+    return f"{type(e).__name__}: {why[:160]}{'...' if len(why) > 160 else ''}"
 
 
 def count_parameters(net: nn.Module) -> int:

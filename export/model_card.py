@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 KEYS = [("accuracy", "pixel accuracy", 3), ("iou", "IoU (hard)", 3), ("angle_error_deg", "paper angle error (deg)", 2),
@@ -174,6 +175,53 @@ def _architecture(spec: dict) -> str:
             f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability {out}")
 
 
+def _read_json(path: Path, keys: tuple[str, ...] = ()) -> dict:
+    """A JSON object from ``path`` that has ``keys``; ValueError naming the file otherwise."""
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{path}: not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot be read ({e})") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from None
+    missing = [k for k in keys if k not in doc] if isinstance(doc, dict) else list(keys) or ["an object"]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)}")
+    return doc
+
+
+def _read_log(path: Path) -> list[dict]:
+    """The epoch records of an edge-train / edge-soup ``log.jsonl`` (at least one, each with ``val_iou``)."""
+    try:
+        lines = path.read_text().splitlines()
+    except FileNotFoundError:
+        raise ValueError(f"{path}: not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot be read ({e})") from None
+    log = []
+    for n, line in enumerate(lines, 1):
+        if line.strip():
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError as e:
+                raise ValueError(f"{path}: line {n}: not valid JSON ({e})") from None
+            if not isinstance(rec, dict) or "val_iou" not in rec:
+                raise ValueError(f"{path}: line {n}: not an epoch record (no val_iou)")
+            log.append(rec)
+    if not log:
+        raise ValueError(f"{path}: no epochs")
+    return log
+
+
+def _read_eval(path: Path) -> dict:
+    """An edge-eval ``metrics.json``: ValueError naming the file when it is not one."""
+    ev = _read_json(path, ("data", "model", "size", "tables", "notes"))
+    if not isinstance(ev["tables"], dict) or "all" not in ev["tables"]:
+        raise ValueError(f"{path}: no tables.all (not an edge-eval metrics.json)")
+    return ev
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=Path, default=Path("edge/models"))
@@ -184,10 +232,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--commands", type=Path, help="a shell script of the exact commands, copied into the card")
     a = ap.parse_args(argv)
     card_path = a.models / "model_card.json"
-    card = json.loads(card_path.read_text())
-    args = json.loads((a.run / "args.json").read_text())
-    log = [json.loads(x) for x in (a.run / "log.jsonl").read_text().splitlines() if x.strip()]
-    ev = json.loads(a.eval.read_text())
+    try:  # every input is read and checked before anything is written
+        card = _read_json(card_path, ("name", "models", "spec", "threshold", "onnx_opset", "torch_onnx_max_abs_diff",
+                                      "calibration"))
+        args = _read_json(a.run / "args.json")
+        log = _read_log(a.run / "log.jsonl")
+        ev = _read_eval(a.eval)
+        extras = []
+        for extra in a.eval_extra:
+            name, sep, path = extra.partition("=")
+            if not sep or not name or not path:
+                raise ValueError(f"--eval-extra {extra!r}: expected NAME=PATH")
+            extras.append((name, _read_eval(Path(path))))
+        commands = None
+        if a.commands:
+            try:
+                commands = a.commands.read_text()
+            except (OSError, UnicodeDecodeError) as e:
+                raise ValueError(f"{a.commands}: cannot be read ({e})") from None
+    except ValueError as e:
+        print(f"model_card: {e}", file=sys.stderr)
+        return 2
     card["val_metrics"] = {"source": str(a.eval), "tables": ev["tables"]["all"]}
     card["training"] = {k: args.get(k) for k in ("data", "spec", "loss", "pos_weight", "lr", "batch", "seed",
                                                  "train_images", "val_images", "parameters", "resumes", "grey", "init")}
@@ -240,9 +305,7 @@ def main(argv: list[str] | None = None) -> int:
                f"point {'on' if r['vanishing_point'] else 'off'}; every `[rows]` setting of this evaluation: "
                f"`{json.dumps(r, separators=(',', ':'))}`.", ""]
     md += table(ev["tables"]["all"])
-    for extra in a.eval_extra:
-        name, path = extra.split("=", 1)
-        e = json.loads(Path(path).read_text())
+    for name, e in extras:
         md += ["", f"### {name}", "", f"`{e['data']}`, transform `{e.get('transform', 'none')}`", ""]
         md += table(e["tables"]["all"])
     md += ["", "## INT8 quantisation and parity", "",
@@ -253,8 +316,8 @@ def main(argv: list[str] | None = None) -> int:
            f"* per 512x512 tile ({par.get('timing')}, {par.get('threads')} threads): fp32 "
            f"{par.get('ms_per_tile_fp32', 0):.1f} ms, INT8 {par.get('ms_per_tile_int8', 0):.1f} ms, "
            f"speed-up {par.get('int8_speedup', 0):.2f}x", ""]
-    if a.commands:
-        md += ["## Exact commands", "", "```", a.commands.read_text().strip(), "```", ""]
+    if commands is not None:
+        md += ["## Exact commands", "", "```", commands.strip(), "```", ""]
     (a.models / "MODEL_CARD.md").write_text("\n".join(md) + "\n")
     print(f"wrote {a.models / 'MODEL_CARD.md'} and updated {card_path}")
     return 0

@@ -163,7 +163,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"edge-export: {a.calib}: calibration folder not found", file=sys.stderr)
         return 2
     fp32, int8 = a.out / FP32_NAME, a.out / INT8_NAME
-    meta = export_fp32(a.checkpoint, fp32)
+    from export.model import CheckpointError
+
+    try:
+        meta = export_fp32(a.checkpoint, fp32)
+    except CheckpointError as e:
+        print(f"edge-export: {e}", file=sys.stderr)
+        return 2
     size = meta["spec"]["input_size"]
     calib = calibration_views(a.calib, size, a.calib_n)
     diff = check_against_torch(meta.pop("model"), fp32, calib[:8])

@@ -42,7 +42,7 @@ import numpy as np
 import torch
 
 from export.data import AugmentSpec, augment, label_rows, load_split
-from export.model import UNet, UNetSpec, count_parameters, init_state
+from export.model import UNet, UNetSpec, count_parameters, init_state, read_checkpoint
 from export.train import _to_tensor, add_field_augment_args, evaluate, probability_error
 
 
@@ -90,13 +90,6 @@ def recalibrate_bn(net: UNet, imgs: np.ndarray, labs: np.ndarray, n: int, spec: 
     return n
 
 
-def _load(path: Path) -> dict:
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    if not isinstance(ck, dict) or "model" not in ck or "spec" not in ck:
-        raise ValueError("not an edge-train checkpoint (no model/spec)")
-    return ck
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="edge-soup", description=__doc__.split("\n\n")[0])
     ap.add_argument("a", type=Path, help="checkpoint A (alpha = 0)")
@@ -128,10 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cks = {}
         for name, p in (("a", args.a), ("b", args.b)):
-            try:
-                cks[name] = _load(p)
-            except (OSError, RuntimeError, ValueError, EOFError) as e:
-                raise ValueError(f"{p}: {e}") from e
+            cks[name] = read_checkpoint(p)  # CheckpointError (a ValueError) names the file
         spec = UNetSpec(**cks["b"]["spec"])
         lifted = cks["a"]["spec"] != cks["b"]["spec"]
         if lifted:  # B adds layers to A's net: A as B's fine-tune started (the identity layers, B's seed)

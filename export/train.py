@@ -46,7 +46,18 @@ from export.data import (
     load_images,
     load_split,
 )
-from export.model import CHECKPOINT_ERRORS, SPECS, UNet, UNetSpec, count_parameters, init_state, load_net
+from export.model import (
+    CHECKPOINT_ERRORS,
+    SPECS,
+    CheckpointError,
+    UNet,
+    UNetSpec,
+    count_parameters,
+    init_state,
+    load_net,
+    load_reason,
+    read_checkpoint,
+)
 
 LOSSES = ("bce", "focal", "bce_dice", "centre")
 CENTRE_SIGMA_PX = 1.5  # ``centre`` loss: width of the soft target around the label's centre lines, px at the output size
@@ -267,8 +278,8 @@ def _load_teacher(flag: str, path: Path, output_size: int) -> UNet:
     a checkpoint or its output side is not the student's ``output_size`` px."""
     try:
         t = load_net(path)[0].to(memory_format=torch.channels_last)
-    except CHECKPOINT_ERRORS as e:
-        raise ValueError(f"{flag} {path}: {e}") from None
+    except CheckpointError as e:
+        raise ValueError(f"{flag} {e}") from None
     if t.spec.output_size != output_size:
         raise ValueError(f"{flag} {path}: output size {t.spec.output_size} px, the net's is {output_size}")
     for p in t.parameters():
@@ -373,10 +384,19 @@ def main(argv: list[str] | None = None) -> int:
     start_epoch, best = 0, -1.0
     last = args.out / "last.pt"
     if last.is_file():
-        ck = torch.load(last, map_location="cpu", weights_only=False)
-        net.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["optim"])
-        start_epoch, best = ck["epoch"] + 1, ck["best"]
+        try:
+            ck = read_checkpoint(last)
+            if UNetSpec(**ck["spec"]) != spec:
+                print(f"edge-train: {last}: a checkpoint of {UNetSpec(**ck['spec'])}, this run asks for {spec} "
+                      "(resume with the run's own --spec, or move it away to start the run over)", file=sys.stderr)
+                return 2
+            net.load_state_dict(ck["model"])
+            opt.load_state_dict(ck["optim"])
+            start_epoch, best = int(ck["epoch"]) + 1, float(ck["best"])
+        except CHECKPOINT_ERRORS as e:
+            why = e if isinstance(e, CheckpointError) else f"{last}: not a resumable checkpoint of this run ({load_reason(e)})"
+            print(f"edge-train: {why}; move it away to start the run over", file=sys.stderr)
+            return 2
         print(f"edge-train: resumed {last} after epoch {start_epoch} (running to {args.epochs})", file=sys.stderr)
         meta_path = args.out / "args.json"
         if meta_path.is_file():
@@ -386,11 +406,14 @@ def main(argv: list[str] | None = None) -> int:
     else:
         if args.init is not None:
             try:
-                ck = torch.load(args.init, map_location="cpu", weights_only=False)
+                ck = read_checkpoint(args.init)
                 init_spec = UNetSpec(**ck["spec"])
                 net.load_state_dict(init_state(ck["model"], init_spec, spec, args.seed))
+            except CheckpointError as e:
+                print(f"edge-train: --init {e}", file=sys.stderr)
+                return 2
             except CHECKPOINT_ERRORS as e:
-                print(f"edge-train: --init {args.init}: {e}", file=sys.stderr)
+                print(f"edge-train: --init {args.init}: {load_reason(e) if isinstance(e, RuntimeError) else e}", file=sys.stderr)
                 return 2
             print(f"edge-train: initialised from {args.init} (epoch {ck.get('epoch', -1) + 1}"
                   + ("" if init_spec.base == spec.base else f", widened from base {init_spec.base} to {spec.base}")

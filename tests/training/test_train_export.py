@@ -87,7 +87,7 @@ def test_train_resume_export_and_quantise(data: Path, tmp_path: Path) -> None:
     assert {"QuantizeLinear", "DequantizeLinear"} <= ops
 
 
-def test_fine_tune_from_init_and_card_names_both_runs(data: Path, tmp_path: Path) -> None:
+def test_fine_tune_from_init_and_card_names_both_runs(data: Path, tmp_path: Path, capsys) -> None:
     """--init starts from a checkpoint's weights (fresh optimiser); the model card describes both runs."""
     base = ["--data", str(data), "--spec", "tiny", "--batch", "4", "--no-progress", "--seed", "3"]
     first, second = tmp_path / "first", tmp_path / "second"
@@ -116,6 +116,22 @@ def test_fine_tune_from_init_and_card_names_both_runs(data: Path, tmp_path: Path
     md = (models / "MODEL_CARD.md").read_text()
     assert f"Initialised from `{first / 'best.pt'}`" in md and f"### Initialisation: `{first}`" in md
     assert "greyscale (50 % of views)" in md
+
+    # bad inputs: one line naming the file, exit 2, and neither card file touched
+    before = {f: (models / f).read_bytes() for f in ("MODEL_CARD.md", "model_card.json")}
+    capsys.readouterr()
+    (tmp_path / "cut.json").write_text(json.dumps(ev)[:40])
+    (tmp_path / "other.json").write_text(json.dumps({"data": "val"}))
+    for extra, named in ((["--eval", str(tmp_path / "cut.json")], "cut.json"),
+                         (["--eval", str(tmp_path / "other.json")], "other.json"),
+                         (["--eval", str(tmp_path / "ev.json"), "--run", str(tmp_path / "no-run")], "no-run"),
+                         (["--eval", str(tmp_path / "ev.json"), "--eval-extra", "grey"], "--eval-extra"),
+                         (["--eval", str(tmp_path / "ev.json"), "--commands", str(tmp_path / "none.sh")], "none.sh")):
+        argv = ["--models", str(models), "--run", str(second), *extra]
+        assert model_card.main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and named in err and "Traceback" not in err, err
+    assert before == {f: (models / f).read_bytes() for f in before}
 
 
 def test_export_names_a_missing_checkpoint(tmp_path: Path, capsys) -> None:
@@ -317,3 +333,43 @@ def test_centre_target_peaks_on_the_label_centre_line() -> None:
 
 # real processes / closed-loop drives / training: seconds to minutes each (deselect with -m "not slow")
 pytestmark = pytest.mark.slow
+
+
+def test_a_bad_checkpoint_is_one_line_naming_it_in_every_tool(data: Path, tmp_path: Path, capsys) -> None:
+    """A truncated file, a torch file that is not a checkpoint, or weights that do not fit their spec: each tool
+    that reads checkpoints (edge-export, edge-soup, edge-train's resume, --init and --teacher) exits 2 with one
+    line on stderr that names the file, never a traceback."""
+    from export import soup
+
+    good = tmp_path / "good"
+    base = ["--data", str(data), "--spec", "tiny", "--batch", "4", "--no-progress", "--epochs", "1",
+            "--steps-per-epoch", "1"]
+    assert train.main([*base, "--out", str(good)]) == 0
+    ck = torch.load(good / "last.pt", map_location="cpu", weights_only=False)
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes((good / "last.pt").read_bytes()[:2000])
+    not_ck = tmp_path / "not_checkpoint.pt"
+    torch.save({"weights": [1, 2, 3]}, not_ck)
+    misfit = tmp_path / "misfit.pt"  # the tiny net's weights under the edge spec's name
+    torch.save({**ck, "spec": SPECS["edge"].to_dict()}, misfit)
+    capsys.readouterr()
+
+    def one_line(rc: int, path: Path) -> str:
+        err = capsys.readouterr().err.strip()
+        assert rc == 2, err
+        assert "Traceback" not in err and len(err.splitlines()) == 1 and str(path) in err, err
+        return err
+
+    for bad in (truncated, not_ck, misfit):
+        one_line(onnx_export.main([str(bad), "--out", str(tmp_path / "m"), "--calib", str(data / "train" / "image")]),
+                 bad)
+        one_line(soup.main([str(good / "last.pt"), str(bad), "--out", str(tmp_path / "s"), "--data", str(data)]), bad)
+        one_line(train.main([*base, "--out", str(tmp_path / f"init-{bad.stem}"), "--init", str(bad)]), bad)
+        one_line(train.main([*base, "--out", str(tmp_path / f"t-{bad.stem}"), "--teacher", str(bad)]), bad)
+        run = tmp_path / f"resume-{bad.stem}"
+        run.mkdir()
+        (run / "last.pt").write_bytes(bad.read_bytes())
+        assert "move it away" in one_line(train.main([*base, "--out", str(run)]), run / "last.pt")
+    # a run resumed under another --spec than it was started with is refused, not silently continued
+    assert "this run asks for" in one_line(train.main([*base, "--spec", "tiny-fold", "--out", str(good)]), good / "last.pt")
+    assert not (tmp_path / "m").exists() or not any((tmp_path / "m").glob("*int8*"))
