@@ -471,6 +471,8 @@ def load_config(path: Path | str | None = None, environ: dict[str, str] | None =
     if env:
         origin += f" + {ENV_PREFIX}* environment"
     data = _merge(data, env)
+    if overrides:
+        origin += " + command line"
     data = _merge(data, overrides or {})
     try:
         return Config.model_validate(data)

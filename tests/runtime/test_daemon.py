@@ -185,6 +185,20 @@ def test_cli_overrides_map_to_config_fields(tmp_path: Path):
     assert cfg.key_prefix == "croprow/rx"
 
 
+def test_a_bad_flag_is_named_as_the_command_line_not_the_defaults(tmp_path: Path):
+    """``--rate 0`` is reported as the command line's, with the field it sets (not as "built-in defaults")."""
+    from edge.config import ConfigError
+
+    toml = tmp_path / "c.toml"
+    toml.write_text("[daemon]\nrobot = 'r1'\n")
+    for path, origin in ((None, "built-in defaults + command line"), (toml, f"{toml} + command line")):
+        a = build_parser().parse_args(["--replay", str(tmp_path), "--rate", "0"])
+        with pytest.raises(ConfigError) as e:
+            load_config(path, environ={}, overrides=overrides_from_args(a))
+        assert str(e.value).splitlines()[0] == f"{origin}: invalid configuration"
+        assert "source.rate_hz: Input should be greater than 0" in str(e.value)
+
+
 # -- deploy/systemd --------------------------------------------------------------------------------
 
 def _unit_copy(tmp_path: Path) -> Path:
