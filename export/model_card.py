@@ -175,14 +175,21 @@ def _architecture(spec: dict) -> str:
             f"normalised by ImageNet mean/std (`edge.inference.preprocess`), output row probability {out}")
 
 
-def _read_json(path: Path, keys: tuple[str, ...] = ()) -> dict:
-    """A JSON object from ``path`` that has ``keys``; ValueError naming the file otherwise."""
+def _read_text(path: Path) -> str:
+    """The text of ``path``; ValueError naming the file when it is missing or unreadable."""
     try:
-        doc = json.loads(path.read_text())
+        return path.read_text()
     except FileNotFoundError:
         raise ValueError(f"{path}: not found") from None
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: cannot be read ({e})") from None
+
+
+def _read_json(path: Path, keys: tuple[str, ...] = ()) -> dict:
+    """A JSON object from ``path`` that has ``keys``; ValueError naming the file otherwise."""
+    text = _read_text(path)
+    try:
+        doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not valid JSON ({e})") from None
     missing = [k for k in keys if k not in doc] if isinstance(doc, dict) else list(keys) or ["an object"]
@@ -193,14 +200,8 @@ def _read_json(path: Path, keys: tuple[str, ...] = ()) -> dict:
 
 def _read_log(path: Path) -> list[dict]:
     """The epoch records of an edge-train / edge-soup ``log.jsonl`` (at least one, each with ``val_iou``)."""
-    try:
-        lines = path.read_text().splitlines()
-    except FileNotFoundError:
-        raise ValueError(f"{path}: not found") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: cannot be read ({e})") from None
     log = []
-    for n, line in enumerate(lines, 1):
+    for n, line in enumerate(_read_text(path).splitlines(), 1):
         if line.strip():
             try:
                 rec = json.loads(line)
@@ -244,12 +245,7 @@ def main(argv: list[str] | None = None) -> int:
             if not sep or not name or not path:
                 raise ValueError(f"--eval-extra {extra!r}: expected NAME=PATH")
             extras.append((name, _read_eval(Path(path))))
-        commands = None
-        if a.commands:
-            try:
-                commands = a.commands.read_text()
-            except (OSError, UnicodeDecodeError) as e:
-                raise ValueError(f"{a.commands}: cannot be read ({e})") from None
+        commands = _read_text(a.commands) if a.commands else None
     except ValueError as e:
         print(f"model_card: {e}", file=sys.stderr)
         return 2

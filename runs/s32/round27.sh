@@ -8,9 +8,15 @@
 #   abl-render  + domain-randomised renders and `sparse` renders (exact labels), 20 % of each epoch's views
 #   abl-pseudo  + the 226 fan-checked pseudo-labels of CRDLD's unlabelled frames, 20 % of each epoch's views
 #   abl-aug     + the field augmentation: other mounts 0.4, hard sun 0.2, other cameras 0.3 (gen2's shares)
+# and two more (round 27b, runs/s32/round27b.sh runs them after these four):
+#   abl-distill + consistency distillation from the start itself (runs/ctx4/best.pt, W 0.7): the teacher sees
+#               each view before the light and camera changes, the student after them
+#   abl-all     every lever above together (renders + pseudo-labels at 20 % of the views, field augmentation),
+#               no teacher: are the levers additive?
 # Each is then scored as every candidate is (runs/candidates/score.sh: INT8 export, val, 20-image suite, fixtures,
 # greyscale val, row-end leak). Run from the repository root with the venv active:
 #   setsid nohup bash runs/s32/round27.sh > runs/s32/round27.out 2>&1 < /dev/null &
+# ONLY="NAME ..." runs just those.
 set -uo pipefail
 common=(--data ../shared/crdld --spec edge-ctx4 --init runs/ctx4/best.pt --epochs 3 --batch 8 --lr 3e-4
         --loss bce_dice --pos-weight 3.0 --grey 0.3 --seed 80 --threads 2 --no-progress)
@@ -32,6 +38,12 @@ for name in ${ONLY:-abl-base abl-render abl-pseudo abl-aug}; do
     abl-pseudo) train $name "+ fan-checked pseudo-labels, 20 % of views" --extra /work/data/pseudo1 --extra-share 0.2 ;;
     abl-aug) train $name "+ field augmentation (mount 0.4, hard sun 0.2, camera 0.3)" \
                --mount 0.4 --hard-sun 0.2 --camera 0.3 ;;
+    abl-distill) train $name "+ consistency distillation from the start (W 0.7)" \
+                   --teacher runs/ctx4/best.pt --distill 0.7 ;;
+    abl-all) train $name "+ renders and pseudo-labels (20 % of views) + field augmentation" \
+               --extra /work/data/render-dr1 --extra /work/data/render-sparse1 --extra /work/data/pseudo1 \
+               --extra-share 0.2 --mount 0.4 --hard-sun 0.2 --camera 0.3 ;;
+    *) echo "round27.sh: unknown run $name" >&2; false ;;
   esac && score $name
 done
-echo "$(date -u +%FT%TZ) round 27 done" >&2
+echo "$(date -u +%FT%TZ) round 27 (${ONLY:-all four}) done" >&2
