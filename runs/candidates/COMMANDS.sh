@@ -372,3 +372,10 @@ bash runs/s31/round26.sh                        # waits for noisy1 (bash <(grep 
 python runs/candidates/weights_only.py runs/noisy2/best.pt /work/cand/parents/noisy2-e2.pt
 bash runs/candidates/score.sh noisy2-e2 /work/cand/parents/noisy2-e2.pt   # noisy2's best.pt (epoch 2)
 bash runs/s31/round26c.sh                       # probability ensembles ens-gfs (gds + fold3 + sparse4), ens-fs; runs/s31/compare-round26c.txt
+# round 27 (thirty-second session, 2026-12-25): the levers one at a time from ctx4 (abl-base is the control;
+# abl-render, abl-pseudo, abl-aug, abl-distill, abl-all each add one lever or all three), then ctx4 itself scored
+bash runs/s32/round27.sh                        # abl-base, abl-render, abl-pseudo, abl-aug: trained and scored
+bash runs/s32/round27b.sh                       # abl-distill, abl-all, then ctx4-s32 (score.sh on runs/ctx4/best.pt)
+python3 runs/s32/lever_table.py abl-base abl-render abl-pseudo abl-aug abl-distill abl-all ctx4-s32 > runs/s32/lever-table.md
+python3 runs/candidates/compare.py runs/candidates/abl-base/suite/suite.json \
+  runs/candidates/{abl-render,abl-pseudo,abl-aug,abl-distill,abl-all,ctx4-s32}/suite/suite.json > runs/s32/compare-round27.txt
