@@ -379,3 +379,8 @@ bash runs/s32/round27b.sh                       # abl-distill, abl-all, then ctx
 python3 runs/s32/lever_table.py abl-base abl-render abl-pseudo abl-aug abl-distill abl-all ctx4-s32 > runs/s32/lever-table.md
 python3 runs/candidates/compare.py runs/candidates/abl-base/suite/suite.json \
   runs/candidates/{abl-render,abl-pseudo,abl-aug,abl-distill,abl-all,ctx4-s32}/suite/suite.json > runs/s32/compare-round27.txt
+# round 28 (thirty-second session): round 27's best real-image lever (pseudo-labels alone) on the shipped gds
+bash <(grep -v '^#' runs/gdp1/COMMAND.txt)     # the training run (background; 4 epochs)
+bash runs/s32/round28.sh                        # gdp1 and gdp1-50avg (0.5 gds + 0.5 gdp1, BN averaged) scored
+bash runs/s27/fullsuite.sh gdp1-50avg /work/cand/gdp1-50avg/run/best.pt runs/s32
+python3 runs/candidates/compare.py runs/s29/suite-full-gds-50avg/suite.json runs/s32/suite-full-gdp1-50avg/suite.json > runs/s32/compare-full-gdp1-50avg.txt
