@@ -386,8 +386,8 @@ def main(argv: list[str] | None = None) -> int:
     if last.is_file():
         try:
             ck = read_checkpoint(last)
-            if UNetSpec(**ck["spec"]) != spec:
-                print(f"edge-train: {last}: a checkpoint of {UNetSpec(**ck['spec'])}, this run asks for {spec} "
+            if (ck_spec := UNetSpec(**ck["spec"])) != spec:
+                print(f"edge-train: {last}: a checkpoint of {ck_spec}, this run asks for {spec} "
                       "(resume with the run's own --spec, or move it away to start the run over)", file=sys.stderr)
                 return 2
             net.load_state_dict(ck["model"])

@@ -21,6 +21,11 @@ def crda_table(summary: dict) -> dict[str, tuple[float | None, float | None]]:
     return out
 
 
+def is_fail(condition: str, crda: float | None, baseline: float) -> bool:
+    """Whether a model's CRDA misses issue 15's suite target for ``condition``."""
+    return crda is not None and (crda < baseline or crda < 0.65 or (condition == "greyscale" and crda < 0.70))
+
+
 def main(paths: list[str]) -> None:
     tables = [crda_table(json.load(open(p))) for p in paths]
     # runs/candidates/<name>/suite{,-full}/suite.json -> <name>; runs/sNN/suite-full-<name>/suite.json -> <name>;
@@ -33,8 +38,7 @@ def main(paths: list[str]) -> None:
     for cond, (_, base) in tables[0].items():
         vals = [t.get(cond, (None, None))[0] for t in tables]
         for i, v in enumerate(vals):
-            if v is not None and (v < base or v < 0.65 or (cond == "greyscale" and v < 0.70)):
-                fails[i] += 1
+            fails[i] += is_fail(cond, v, base)
         print(cond.ljust(22), " ".join(f"{v:12.3f}" if v is not None else "n/a".rjust(12) for v in vals), f"  {base:.3f}")
     print("fails".ljust(22), " ".join(f"{f:12d}" for f in fails))
     for n, t in zip(names, tables, strict=True):

@@ -15,6 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "candidates"))
+from compare import crda_table, is_fail  # noqa: E402  (runs/candidates/compare.py: the rounds' suite table)
+
 
 def _table_crda(path: Path) -> float:
     """CRDA of the model row in a report's '### all' table (edge-eval's text output)."""
@@ -24,13 +27,10 @@ def _table_crda(path: Path) -> float:
 
 def _suite(path: Path) -> tuple[float, float, int]:
     """(real-image mean, rendered mean, fails) of an edge-suite suite.json."""
-    real, ren, fails = [], [], 0
-    for c in json.loads(path.read_text())["conditions"]:
-        m = list(c["methods"].values())
-        v, base = m[0].get("crda"), m[-1].get("crda")
-        (ren if c["condition"].startswith("render:") else real).append(v)
-        fails += v < base or v < 0.65 or (c["condition"] == "greyscale" and v < 0.70)
-    return float(np.mean(real)), float(np.mean(ren)), fails
+    table = crda_table(json.loads(path.read_text()))
+    real = [v for c, (v, _) in table.items() if not c.startswith("render:")]
+    ren = [v for c, (v, _) in table.items() if c.startswith("render:")]
+    return float(np.mean(real)), float(np.mean(ren)), sum(is_fail(c, v, base) for c, (v, base) in table.items())
 
 
 def _leak(path: Path) -> str:
