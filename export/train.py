@@ -346,11 +346,12 @@ def main(argv: list[str] | None = None) -> int:
         n_labelled = len(tr_imgs)
         for folder in args.unlabelled:  # after every labelled image: indices from n_labelled on
             ui = load_images(folder, limit=args.limit)
-            tr_imgs, tr_labs = np.concatenate([tr_imgs, ui]), np.concatenate([tr_labs, np.zeros(ui.shape[:3], np.uint8)])
+            tr_imgs = np.concatenate([tr_imgs, ui])  # no labels: one shared blank stands in (below)
     except (FileNotFoundError, ValueError) as e:
         print(f"edge-train: {e}", file=sys.stderr)
         return 2
     n_extra, n_unl = n_labelled - n_main, len(tr_imgs) - n_labelled
+    blank = np.zeros(tr_labs.shape[1:], np.uint8)  # the label of every unlabelled view (batch_loss ignores it)
     if args.unlabelled and n_unl == 0:
         print(f"edge-train: --unlabelled {', '.join(map(str, args.unlabelled))}: no images", file=sys.stderr)
         return 2
@@ -371,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     per_epoch_extra = _per_epoch(n_extra, args.extra_share, n_main)
     per_epoch_unl = _per_epoch(n_unl, args.unlabelled_share, n_main + per_epoch_extra)
-    rows = label_rows(tr_labs[:n_labelled]) if args.mount > 0 else None  # other mounts move labelled rows only
+    rows = label_rows(tr_labs) if args.mount > 0 else None  # other mounts move labelled rows only
     extra_order = np.random.default_rng([args.seed, 99]).permutation(n_extra)
     unl_order = np.random.default_rng([args.seed, 98]).permutation(n_unl)
     torch.manual_seed(args.seed)
@@ -453,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
             scenes, views = [], []  # per image: scene, then light and camera (the draw order of export.data.augment)
             for i in idx:
                 a = aug_extra if n_main <= i < n_labelled else aug
-                scenes.append(augment_geometry(tr_imgs[i], tr_labs[i], a, rng,
+                scenes.append(augment_geometry(tr_imgs[i], tr_labs[i] if i < n_labelled else blank, a, rng,
                                                None if rows is None or i >= n_labelled else rows[i]))
                 views.append(augment_appearance(scenes[-1][0], a, rng))
             x = _to_tensor(views, size)
