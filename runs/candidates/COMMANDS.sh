@@ -384,3 +384,14 @@ bash <(grep -v '^#' runs/gdp1/COMMAND.txt)     # the training run (background; 4
 bash runs/s32/round28.sh                        # gdp1 and gdp1-50avg (0.5 gds + 0.5 gdp1, BN averaged) scored
 bash runs/s27/fullsuite.sh gdp1-50avg /work/cand/gdp1-50avg/run/best.pt runs/s32
 python3 runs/candidates/compare.py runs/s29/suite-full-gds-50avg/suite.json runs/s32/suite-full-gdp1-50avg/suite.json > runs/s32/compare-full-gdp1-50avg.txt
+# round 29 (thirty-third session, 2026-12-25): CRDLD's train labels redrawn through one vanishing point
+# (export/refit.py, new) as a lever, in three recipes against a control each (gdr1 / gdp1, gdr2 / gdq2,
+# abl-refit / abl-base), and soups
+python -m export.refit --data ../shared/crdld --out /work/data/crdld-refit   # 389 of 747 labels redrawn
+bash <(grep -v '^#' runs/gdr1/COMMAND.txt)     # the training run (background; 4 epochs)
+bash runs/s33/round29.sh                        # gdr1, gdr1-50avg scored; compare-round29.txt
+bash <(grep -v '^#' runs/gdr2/COMMAND.txt)     # the training run (background; 4 epochs)
+bash runs/s33/round29b.sh                       # gdr2, gdr2-50avg scored; then trains (runs/gdq2/COMMAND.txt) and scores gdq2
+bash runs/s33/round29c.sh                       # gdr12-50avg (gdr1 + gdr2), gdr2-e2 (gdr2's best.pt)
+bash runs/s33/round29d.sh                       # abl-refit (round 27's abl-base on the redrawn labels), trained and scored
+bash runs/s33/round29e.sh                       # gdr1q2-50avg (gdr1 + gdq2), gdr1q2r2-avg (with gdr2, a third each)

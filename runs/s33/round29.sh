@@ -1,6 +1,6 @@
 #!/bin/bash
 # Round 29 (issue 15, 2026-12-25): gdr1 (runs/gdr1/COMMAND.txt: gdp1's recipe and seed on CRDLD train labels
-# redrawn through one vanishing point, runs/s33/refit_labels.py) scored, averaged half and half with gds (BN
+# redrawn through one vanishing point, export/refit.py) scored, averaged half and half with gds (BN
 # statistics averaged) and scored, beside its control gdp1 and the shipped gds (runs/candidates/gds-50avg) in
 # compare-round29.txt and lever-table-round29.md. Waits for the training run to end. Repository root, venv active:
 #   setsid nohup bash runs/s33/round29.sh > runs/s33/round29.out 2>&1 < /dev/null &

@@ -1,0 +1,161 @@
+"""Training labels whose straight rows meet at one point, as parallel crop rows on flat ground do.
+
+    python -m export.refit --data ../shared/crdld --out /work/data/crdld-refit
+
+Straight, parallel, evenly spaced rows on flat ground meet at one vanishing point in the image, and a
+hand-drawn label's lines do not quite: at CRDA's scale (0.1 of the row spacing) the annotators' line errors
+are as large as the model's (docs/experiments.md, "How much of the mount conditions' loss is the labels'").
+This writes a copy of a CRDLD-style root whose ``train/label`` has each label's rows redrawn through their
+least-squares common point (``lab.metrics.rows_through_one_point``: each row keeps its slope and the
+extent the label fit gives it, ``lab.labels.label_rows``, which continues a row's line to the image border as
+CRDA's ground truth does), drawn 7 px wide at 512 px as CRDLD's lines are. A label is kept as drawn where that is
+undefined (fewer than 3 rows, a curved one) and where the redraw would move any row more than
+``--max-shift-px`` at y = 400 of 512 px (nearly parallel rows, whose common point is ill-conditioned, or a
+bent hand-drawn line): there the refit is not the better label.
+
+``OUT/train/image`` and ``OUT/val`` are symbolic links to the source, so val keeps its hand-drawn labels
+and every score (``edge-train``'s epoch choice, ``edge-eval``) is against them; train with
+``edge-train --data OUT``. ``OUT/refit.jsonl`` says, per label, whether it was redrawn or why not.
+Measured against the same recipe and seed on the hand-drawn labels (docs/experiments.md, round 29): val CRDA
++0.010 and +0.012 in two fine-tunes with pseudo-labels or renders, +0.001 alone; rendered crops -0.020 to -0.048
+in all three, greyscale val +0.008 to -0.052: not in the shipped model's recipe. Bad input: one line naming the
+folder or file, exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from export.conditions import draw_label
+from export.data import list_pairs, read_label
+from lab.labels import label_rows
+from lab.metrics import rows_through_one_point
+
+SIZE = 512  # px: labels are redrawn at CRDLD's image size
+SHIFT_AT_Y = 400.0  # px of SIZE: where a row's move is measured (the lower image, which CRDA scores)
+
+
+@dataclass(frozen=True)
+class Refit:
+    """One label's outcome: ``label`` the redrawn (SIZE, SIZE) uint8 0/255 mask, or None where the label is
+    kept as drawn (``reason`` says why); ``shifts_px`` each row's move at y = SHIFT_AT_Y."""
+
+    label: np.ndarray | None
+    reason: str
+    shifts_px: tuple[float, ...] = ()
+
+
+def refit_label(label: np.ndarray, max_shift_px: float = 12.0) -> Refit:
+    """Redraw one (SIZE, SIZE) {0, 1} label's straight rows through their common vanishing point.
+
+    Parameters
+    ----------
+    label : (512, 512) ndarray
+        uint8 {0, 1} (or 0..255) row mask, white rows on black (``export.data.read_label``).
+    max_shift_px : float
+        The largest move of any row at y = 400 px that is still taken as a refit, px.
+
+    Returns
+    -------
+    Refit
+
+    Examples
+    --------
+    >>> import cv2, numpy as np
+    >>> lab = np.zeros((512, 512), np.uint8)
+    >>> for xb, xt in ((60, 236), (256, 262), (452, 276)):  # three lines that do not quite meet
+    ...     _ = cv2.line(lab, (xb, 511), (xt, 0), 1, 7)
+    >>> out = refit_label(lab)
+    >>> out.reason, [round(s, 1) for s in out.shifts_px]
+    ('redrawn', [2.3, 4.5, 2.2])
+    >>> refit_label(lab, max_shift_px=1.0).label is None  # a move past the bound keeps the hand-drawn label
+    True
+    """
+    rows = label_rows(label)
+    met = rows_through_one_point(rows, SIZE, SIZE)
+    if met is None or len(met) != len(rows):
+        return Refit(None, "fewer than 3 rows or a curved one" if met is None else "a redrawn row leaves the image")
+    lines, shifts = [], []
+    for old, new in zip(rows, met, strict=True):
+        lo, hi = float(old.points[:, 1].min()), float(old.points[:, 1].max())
+        keep = (new.points[:, 1] >= lo) & (new.points[:, 1] <= hi)
+        if keep.sum() < 2:
+            return Refit(None, "a redrawn row leaves the image")
+        lines.append(new.points[keep])
+        shifts.append(abs(float(new.x_at(SHIFT_AT_Y)) - float(old.x_at(SHIFT_AT_Y))))
+    if max(shifts) > max_shift_px:
+        return Refit(None, f"a row would move {max(shifts):.1f} px > {max_shift_px:g} px", tuple(shifts))
+    return Refit(draw_label(lines, (SIZE, SIZE)), "redrawn", tuple(shifts))
+
+
+def _link(link: Path, target: Path) -> None:
+    if link.is_symlink() and link.resolve() == target.resolve():
+        return
+    link.symlink_to(target.resolve(), target_is_directory=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="edge-refit", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", type=Path, default=Path("../shared/crdld"), help="CRDLD-style root with train/ and val/")
+    ap.add_argument("--out", type=Path, required=True, help="new root (train/label refitted; train/image, val linked)")
+    ap.add_argument("--max-shift-px", type=float, default=12.0,
+                    help="keep a label as drawn where the refit moves a row more than this at y = 400 of 512 px")
+    ap.add_argument("--no-progress", action="store_true")
+    a = ap.parse_args(argv)
+    try:
+        pairs = list_pairs(a.data / "train")
+        if not (a.data / "val").is_dir():
+            raise FileNotFoundError(f"{a.data}: no val/ folder")
+    except FileNotFoundError as e:
+        print(f"edge-refit: {e}", file=sys.stderr)
+        return 2
+    if not pairs:
+        print(f"edge-refit: {a.data / 'train'}: no labelled images", file=sys.stderr)
+        return 2
+    if not a.max_shift_px > 0:
+        print("edge-refit: --max-shift-px must be > 0", file=sys.stderr)
+        return 2
+    lab_dir = a.out / "train" / "label"
+    if lab_dir.exists() and any(lab_dir.iterdir()):
+        print(f"edge-refit: {lab_dir}: not empty (choose a new --out)", file=sys.stderr)
+        return 2
+    try:
+        lab_dir.mkdir(parents=True, exist_ok=True)
+        _link(a.out / "train" / "image", a.data / "train" / "image")
+        _link(a.out / "val", a.data / "val")
+    except OSError as e:
+        print(f"edge-refit: {a.out}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    redrawn, shifts = 0, []
+    with open(a.out / "refit.jsonl", "w") as log:
+        for img, lp in tqdm(pairs, desc="edge-refit", disable=a.no_progress, file=sys.stderr):
+            try:
+                r = refit_label(read_label(lp, (SIZE, SIZE)), a.max_shift_px)
+            except ValueError as e:  # an unreadable label
+                print(f"edge-refit: {e}", file=sys.stderr)
+                return 2
+            if r.label is None:
+                shutil.copyfile(lp, lab_dir / f"{img.stem}{lp.suffix}")
+            else:
+                cv2.imwrite(str(lab_dir / f"{img.stem}.png"), r.label)
+                redrawn += 1
+                shifts += r.shifts_px
+            log.write(json.dumps({"image": img.name, "redrawn": r.label is not None, "reason": r.reason,
+                                  "shifts_px": [round(s, 2) for s in r.shifts_px]}) + "\n")
+    med = f"; median row move at y = 400 px {np.median(shifts):.1f} px" if shifts else ""
+    print(f"edge-refit: {redrawn} of {len(pairs)} train labels redrawn through one point{med}; train with "
+          f"edge-train --data {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
