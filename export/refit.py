@@ -128,6 +128,13 @@ def main(argv: list[str] | None = None) -> int:
     if lab_dir.exists() and any(lab_dir.iterdir()):
         print(f"edge-refit: {lab_dir}: not empty (choose a new --out)", file=sys.stderr)
         return 2
+    refits = []  # every label read and refitted before anything is written: a bad one leaves no half-made root
+    for _, lp in tqdm(pairs, desc="edge-refit", disable=a.no_progress, file=sys.stderr):
+        try:
+            refits.append(refit_label(read_label(lp, (SIZE, SIZE)), a.max_shift_px))
+        except ValueError as e:  # an unreadable label
+            print(f"edge-refit: {e}", file=sys.stderr)
+            return 2
     try:
         lab_dir.mkdir(parents=True, exist_ok=True)
         _link(a.out / "train" / "image", a.data / "train" / "image")
@@ -137,12 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     redrawn, shifts = 0, []
     with open(a.out / "refit.jsonl", "w") as log:
-        for img, lp in tqdm(pairs, desc="edge-refit", disable=a.no_progress, file=sys.stderr):
-            try:
-                r = refit_label(read_label(lp, (SIZE, SIZE)), a.max_shift_px)
-            except ValueError as e:  # an unreadable label
-                print(f"edge-refit: {e}", file=sys.stderr)
-                return 2
+        for (img, lp), r in zip(pairs, refits, strict=True):
             if r.label is None:
                 shutil.copyfile(lp, lab_dir / f"{img.stem}{lp.suffix}")
             else:

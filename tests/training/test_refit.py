@@ -101,6 +101,7 @@ def test_an_unreadable_label_is_named(data: Path, tmp_path: Path, bad: str, caps
     assert refit.main(["--data", str(root), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert "3.jpg" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists()  # nothing half-made
 
 
 def test_the_docstring_example_runs() -> None:
