@@ -395,3 +395,5 @@ bash runs/s33/round29b.sh                       # gdr2, gdr2-50avg scored; then 
 bash runs/s33/round29c.sh                       # gdr12-50avg (gdr1 + gdr2), gdr2-e2 (gdr2's best.pt)
 bash runs/s33/round29d.sh                       # abl-refit (round 27's abl-base on the redrawn labels), trained and scored
 bash runs/s33/round29e.sh                       # gdr1q2-50avg (gdr1 + gdq2), gdr1q2r2-avg (with gdr2, a third each)
+python runs/s33/grey_contrast_probe.py ../shared/crdld/val /work/tmp/grey-probe 80   # round 29f: mono frames, contrast
+for n in grey clahe stretch; do edge-eval /work/tmp/grey-probe/$n --mode tiles --no-baseline --out /work/tmp/grey-probe/eval-$n --no-progress; done
