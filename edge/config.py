@@ -448,6 +448,18 @@ def format_validation_error(err: ValidationError, origin: str) -> str:
     return "\n".join(lines)
 
 
+def config_origin(path: Path | str | None = None, environ: dict[str, str] | None = None,
+                  overrides: dict[str, Any] | None = None) -> str:
+    """Where ``load_config`` takes a config from, as its errors name it: the file (or the built-in
+    defaults), then `` + CROPROW__* environment`` and `` + command line`` where those add anything."""
+    origin = "built-in defaults" if path is None else str(Path(path))
+    if _env_overrides(dict(os.environ if environ is None else environ)):
+        origin += f" + {ENV_PREFIX}* environment"
+    if overrides:
+        origin += " + command line"
+    return origin
+
+
 def load_config(path: Path | str | None = None, environ: dict[str, str] | None = None,
                 overrides: dict[str, Any] | None = None) -> Config:
     """Read the config: built-in defaults <- TOML file <- environment <- ``overrides``.
@@ -455,10 +467,8 @@ def load_config(path: Path | str | None = None, environ: dict[str, str] | None =
     Raises ConfigError with the file and every invalid field named.
     """
     data: dict[str, Any] = {}
-    origin = "built-in defaults"
     if path is not None:
         path = Path(path)
-        origin = str(path)
         try:
             data = tomllib.loads(path.read_text())
         except FileNotFoundError:
@@ -467,12 +477,8 @@ def load_config(path: Path | str | None = None, environ: dict[str, str] | None =
             raise ConfigError(f"{path}: cannot read config file: {e}") from None
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(f"{path}: not valid TOML: {e}") from None
-    env = _env_overrides(dict(os.environ if environ is None else environ))
-    if env:
-        origin += f" + {ENV_PREFIX}* environment"
-    data = _merge(data, env)
-    if overrides:
-        origin += " + command line"
+    data = _merge(data, _env_overrides(dict(os.environ if environ is None else environ)))
+    origin = config_origin(path, environ, overrides)
     data = _merge(data, overrides or {})
     try:
         return Config.model_validate(data)

@@ -29,6 +29,10 @@ SIGTERM, SIGINT and SIGHUP all stop the daemon (SIGHUP does not reload: a config
 needs a restart): a last stop (``shutdown``) sent with congestion control BLOCK, three
 times, then STOPPING=1, token and session closed.
 
+``--check``: the configuration, the model and the source checked as a start would check them (a replay
+opened, the RealSense cameras listed without a stream), what would run printed, and the exit status a
+start would have (0: it would start); no Zenoh session, no camera stream, no steering.
+
 Exit statuses (systemd ``RestartPreventExitStatus=`` lists the permanent ones)
     0 stopped by a signal or the replay ended; 64 (EX_USAGE) bad command line;
     65 (EX_DATAERR) model missing, corrupt, of the wrong shape or input type; 66 (EX_NOINPUT)
@@ -62,8 +66,8 @@ from typing import TYPE_CHECKING, Any, NoReturn
 import numpy as np
 
 from edge import __version__
-from edge.config import Config, ConfigError, load_config
-from edge.inference import ModelError, RowModel
+from edge.config import Config, ConfigError, config_origin, load_config
+from edge.inference import ModelError, ModelInfo, RowModel
 from edge.messages import (
     HealthMsg,
     ModelRef,
@@ -598,6 +602,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", type=Path, metavar="FILE.mcap", help="record the run to MCAP (see docs/operator-view.md)")
     p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
                    help="serve a Foxglove live view (extra 'viz'; default 127.0.0.1:8765)")
+    p.add_argument("--check", action="store_true",
+                   help="check the configuration, model and source, print what would run and exit: 0 when the "
+                        "service would start, else its exit status; opens no Zenoh session and no camera stream")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return p
 
@@ -640,6 +647,54 @@ def _setup_logging(level: str) -> None:
 def _fail(code: int, message: str) -> int:
     print(f"edge-daemon: {message}", file=sys.stderr, flush=True)
     return code
+
+
+def check_report(cfg: Config, info: ModelInfo, origin: str, source_note: str) -> str:
+    """``edge-daemon --check``'s summary: what the service would run with ``cfg``, one line a stage.
+
+    ``info`` is the loaded model's, ``origin`` where the config came from (``edge.config.config_origin``),
+    ``source_note`` what the check found of the source (replay opened, cameras listed).
+    """
+    z, st, d = cfg.zenoh, cfg.steering, cfg.daemon
+    mount = (f"mount {st.mount.height_m:g} m, pitch {st.mount.pitch_deg:g} deg"
+             + ("" if "mount" in st.model_fields_set else " (the default: set [steering.mount] for your robot)"))
+    keys = [f"{cfg.key_prefix}/{k}" for k in ("steering", "rows", "health")] + ([z.cmd_vel_key] if z.publish_cmd_vel else [])
+    return "\n".join([
+        f"edge-daemon --check: {origin}: the service would start",
+        f"  source    {source_note}",
+        f"  model     {info.name} (sha256 {info.sha256}), {info.path}, {info.input_size} px input, "
+        f"threshold {info.threshold:g}, {cfg.model.threads} threads",
+        f"  zenoh     {z.mode}, listen {', '.join(z.listen) or '-'}, connect {', '.join(z.connect) or '-'}, multicast "
+        f"scouting {'on' if z.multicast_scouting else 'off'}; publishes {', '.join(keys)}",
+        f"  steering  {st.track}, yaw rate <= {st.max_yaw_rate:g} rad/s at {st.speed_m_s:g} m/s, stop after "
+        f"{st.stop_after_s:g} s without rows, a frame older than {d.max_frame_age_ms:g} ms never steers; {mount}",
+    ])
+
+
+def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
+    """``--check``: the source as far as it can be tried without taking it from a running service, then
+    ``check_report`` on stdout; the daemon's exit status for a source that cannot be opened."""
+    from edge.source import SourceError, connected_cameras, open_source
+
+    src = cfg.source
+    try:
+        if src.kind == "realsense":
+            serials = connected_cameras()
+            want = src.serial or "the first camera"
+            found = (f"connected: {', '.join(serials)}" if serials else
+                     "NONE connected now (the service would start, send no_camera stops and keep retrying)")
+            if src.serial and serials and src.serial not in serials:
+                found = f"{src.serial} NOT connected (found {', '.join(serials)}; the service would keep retrying)"
+            note = (f"realsense {src.width}x{src.height} @ {src.fps} fps{', depth' if src.enable_depth else ''}, "
+                    f"{want}; {found} (no stream opened)")
+        else:
+            source = open_source(src)
+            source.close()
+            note = f"replay {source.name} (opened){', looping' if src.loop else ''}"
+    except SourceError as e:
+        return _fail(EXIT_NOINPUT, f"source error: {e}")
+    print(check_report(cfg, pipeline.model.info, origin, note), flush=True)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -685,6 +740,8 @@ def main(argv: list[str] | None = None) -> int:
         pipeline = Pipeline(cfg, model=model)
     except ModelError as e:
         return _fail(EXIT_MODEL, f"model error: {e}")
+    if args.check:
+        return _check(cfg, pipeline, config_origin(args.config, overrides=overrides_from_args(args)))
     try:
         # a live camera that is absent at start does not fail here: its read() raises
         # SourceLost (-> no_camera stops) and keeps reconnecting

@@ -451,6 +451,17 @@ def _import_rs() -> Any:
     return rs
 
 
+def connected_cameras() -> list[str]:
+    """Serial numbers of the RealSense cameras connected now, listed without opening a stream (a running
+    service keeps its camera); SourceError when pyrealsense2 is missing or the cameras cannot be listed."""
+    rs = _import_rs()
+    try:
+        return [d.get_info(rs.camera_info.serial_number) if d.supports(rs.camera_info.serial_number) else "?"
+                for d in rs.context().query_devices()]
+    except RuntimeError as e:
+        raise SourceError(f"realsense: cannot list cameras: {_rs_message(e)}") from None
+
+
 def _rs_message(e: BaseException) -> str:
     return str(e).strip() or type(e).__name__
 

@@ -199,6 +199,54 @@ def test_a_bad_flag_is_named_as_the_command_line_not_the_defaults(tmp_path: Path
         assert "source.rate_hz: Input should be greater than 0" in str(e.value)
 
 
+def test_check_reports_what_would_run_and_opens_no_session(assets: dict[str, Path], tmp_path: Path):
+    """``edge-daemon --check`` (a real process): exit 0 and one line a stage when the service would start, even
+    with its listen port held by another process (the check opens no Zenoh session, where a real start is exit
+    69); the daemon's own exit status and one line for a missing replay, a bad model, a bad field."""
+    import socket
+
+    port = free_port()
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as held:
+        held.bind(("127.0.0.1", port))
+        held.listen()
+        base = ["--model", str(assets["model"]), "--robot", "chk", "--listen", f"tcp/127.0.0.1:{port}"]
+        p = subprocess.run(daemon_args("--check", "--replay", str(assets["frames"]), *base), capture_output=True,
+                           text=True, timeout=60, env=clean_env())
+        assert p.returncode == 0, p.stderr
+        lines = p.stdout.strip().splitlines()
+        assert lines[0] == "edge-daemon --check: built-in defaults + command line: the service would start"
+        assert [ln.split()[0] for ln in lines[1:]] == ["source", "model", "zenoh", "steering"]
+        assert f"replay {assets['frames']} (opened)" in lines[1] and "tiny" in lines[2]
+        assert f"listen tcp/127.0.0.1:{port}" in lines[3] and "croprow/chk/steering" in lines[3]
+        assert "set [steering.mount] for your robot" in lines[4]
+        started = subprocess.run(daemon_args("--replay", str(assets["frames"]), *base), capture_output=True,
+                                 text=True, timeout=60, env=clean_env())
+        assert started.returncode == 69, started.stderr  # the port is taken: a real start refuses
+    cases = ((["--replay", str(tmp_path / "none")], 66, "does not exist"),
+             (["--replay", str(assets["frames"]), "--model", str(tmp_path / "none.onnx")], 65, "none.onnx"),
+             (["--replay", str(assets["frames"]), "--rate", "0"], 78, "source.rate_hz"))
+    for argv, code, word in cases:
+        p = subprocess.run(daemon_args("--check", *argv), capture_output=True, text=True, timeout=60, env=clean_env())
+        err = [ln for ln in p.stderr.splitlines() if ln.startswith("edge-daemon:")]
+        assert p.returncode == code and p.stdout == "" and len(err) == 1 and word in p.stderr, (argv, p.stderr)
+
+
+def test_check_lists_cameras_without_opening_a_stream(assets: dict[str, Path], tmp_path: Path):
+    """A camera config: the connected RealSense cameras are listed (none on a test machine) and no stream
+    is opened; the mount line says when [steering.mount] was set."""
+    pytest.importorskip("pyrealsense2", reason="the realsense extra is not installed")
+    toml = tmp_path / "cam.toml"
+    toml.write_text(f"[source]\nkind = 'realsense'\nenable_depth = true\n[model]\npath = '{assets['model']}'\n"
+                    "[steering.mount]\nheight_m = 0.6\npitch_deg = 25\n")
+    p = subprocess.run(daemon_args("--check", "--config", str(toml)), capture_output=True, text=True, timeout=60,
+                       env=clean_env())
+    assert p.returncode == 0, p.stderr
+    out = p.stdout.splitlines()
+    assert out[0] == f"edge-daemon --check: {toml}: the service would start"
+    assert "realsense 1280x720 @ 30 fps, depth, the first camera;" in out[1] and "(no stream opened)" in out[1]
+    assert "mount 0.6 m, pitch 25 deg" in out[4] and "set [steering.mount]" not in out[4]
+
+
 # -- deploy/systemd --------------------------------------------------------------------------------
 
 def _unit_copy(tmp_path: Path) -> Path:
