@@ -56,6 +56,7 @@ import logging
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections import deque
@@ -693,7 +694,20 @@ def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
             note = f"replay {source.name} (opened){', looping' if src.loop else ''}"
     except SourceError as e:
         return _fail(EXIT_NOINPUT, f"source error: {e}")
-    print(check_report(cfg, pipeline.model.info, origin, note), flush=True)
+    report = check_report(cfg, pipeline.model.info, origin, note)
+    if cfg.record.path is not None:  # the folder the recorder would create the file in (it makes missing ones)
+        rec = Path(cfg.record.path)
+        base = next(p for p in (rec.parent, *rec.parent.parents) if p.exists())
+        why = "is a folder" if rec.is_dir() else None
+        try:  # a file made and removed where the first missing folder would go: writable for this user?
+            if why is None:
+                os.unlink(tempfile.mkstemp(dir=base, prefix=".edge-check-")[1])
+        except OSError as e:
+            why = f"{base}: {e.strerror or e}"
+        if why is not None:
+            return _fail(EXIT_CANTCREAT, f"record error: {rec}: cannot create the recording: {why}")
+        report += f"\n  record    {rec} (not created by --check)"
+    print(report, flush=True)
     return 0
 
 

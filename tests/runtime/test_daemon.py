@@ -219,12 +219,19 @@ def test_check_reports_what_would_run_and_opens_no_session(assets: dict[str, Pat
         assert f"replay {assets['frames']} (opened)" in lines[1] and "tiny" in lines[2]
         assert f"listen tcp/127.0.0.1:{port}" in lines[3] and "croprow/chk/steering" in lines[3]
         assert "set [steering.mount] for your robot" in lines[4]
+        p = subprocess.run(daemon_args("--check", "--replay", str(assets["frames"]), *base, "--record",
+                                       str(tmp_path / "new" / "run.mcap")), capture_output=True, text=True,
+                           timeout=60, env=clean_env())
+        assert p.returncode == 0 and f"record    {tmp_path / 'new' / 'run.mcap'}" in p.stdout, p.stderr
+        assert not (tmp_path / "new").exists()
         started = subprocess.run(daemon_args("--replay", str(assets["frames"]), *base), capture_output=True,
                                  text=True, timeout=60, env=clean_env())
         assert started.returncode == 69, started.stderr  # the port is taken: a real start refuses
     cases = ((["--replay", str(tmp_path / "none")], 66, "does not exist"),
              (["--replay", str(assets["frames"]), "--model", str(tmp_path / "none.onnx")], 65, "none.onnx"),
-             (["--replay", str(assets["frames"]), "--rate", "0"], 78, "source.rate_hz"))
+             (["--replay", str(assets["frames"]), "--rate", "0"], 78, "source.rate_hz"),
+             (["--replay", str(assets["frames"]), "--record", str(tmp_path)], 73, "is a folder"),
+             (["--replay", str(assets["frames"]), "--record", "/proc/x/run.mcap"], 73, "/proc"))
     for argv, code, word in cases:
         p = subprocess.run(daemon_args("--check", *argv), capture_output=True, text=True, timeout=60, env=clean_env())
         err = [ln for ln in p.stderr.splitlines() if ln.startswith("edge-daemon:")]
