@@ -695,20 +695,26 @@ def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
     except SourceError as e:
         return _fail(EXIT_NOINPUT, f"source error: {e}")
     report = check_report(cfg, pipeline.model.info, origin, note)
-    if cfg.record.path is not None:  # the folder the recorder would create the file in (it makes missing ones)
-        rec = Path(cfg.record.path)
-        base = next(p for p in (rec.parent, *rec.parent.parents) if p.exists())
-        why = "is a folder" if rec.is_dir() else None
-        try:  # a file made and removed where the first missing folder would go: writable for this user?
-            if why is None:
-                os.unlink(tempfile.mkstemp(dir=base, prefix=".edge-check-")[1])
-        except OSError as e:
-            why = f"{base}: {e.strerror or e}"
+    if cfg.record.path is not None:
+        why = _cannot_record(Path(cfg.record.path))
         if why is not None:
-            return _fail(EXIT_CANTCREAT, f"record error: {rec}: cannot create the recording: {why}")
-        report += f"\n  record    {rec} (not created by --check)"
+            return _fail(EXIT_CANTCREAT, f"record error: {cfg.record.path}: cannot create the recording: {why}")
+        report += f"\n  record    {cfg.record.path} (not created by --check)"
     print(report, flush=True)
     return 0
+
+
+def _cannot_record(path: Path) -> str | None:
+    """Why ``edge.record`` could not create ``path`` (it makes missing folders), or None: a file is made and
+    removed in the nearest folder that exists, so the answer is this user's, root's included."""
+    if path.is_dir():
+        return "is a folder"
+    base = next(p for p in (path.parent, *path.parent.parents) if p.exists())
+    try:
+        os.unlink(tempfile.mkstemp(dir=base, prefix=".edge-check-")[1])
+    except OSError as e:
+        return f"{base}: {e.strerror or e}"
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:

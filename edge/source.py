@@ -451,13 +451,18 @@ def _import_rs() -> Any:
     return rs
 
 
+def _serials(rs: Any, ctx: Any) -> list[str]:
+    """The serial numbers of the cameras librealsense context ``ctx`` lists ("?" where one has none)."""
+    return [d.get_info(rs.camera_info.serial_number) if d.supports(rs.camera_info.serial_number) else "?"
+            for d in ctx.query_devices()]
+
+
 def connected_cameras() -> list[str]:
     """Serial numbers of the RealSense cameras connected now, listed without opening a stream (a running
     service keeps its camera); SourceError when pyrealsense2 is missing or the cameras cannot be listed."""
     rs = _import_rs()
     try:
-        return [d.get_info(rs.camera_info.serial_number) if d.supports(rs.camera_info.serial_number) else "?"
-                for d in rs.context().query_devices()]
+        return _serials(rs, rs.context())
     except RuntimeError as e:
         raise SourceError(f"realsense: cannot list cameras: {_rs_message(e)}") from None
 
@@ -638,8 +643,7 @@ class RealSenseSource(Source):
         rs = self.rs
         if self._ctx is None:  # one context for the source's life: making one costs ~0.1 s
             self._ctx = rs.context()
-        return [d.get_info(rs.camera_info.serial_number) if d.supports(rs.camera_info.serial_number) else "?"
-                for d in self._ctx.query_devices()]
+        return _serials(rs, self._ctx)
 
     def _disconnect(self) -> None:
         pipe, self._pipe = self._pipe, None
