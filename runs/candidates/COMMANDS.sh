@@ -397,3 +397,7 @@ bash runs/s33/round29d.sh                       # abl-refit (round 27's abl-base
 bash runs/s33/round29e.sh                       # gdr1q2-50avg (gdr1 + gdq2), gdr1q2r2-avg (with gdr2, a third each)
 python runs/s33/grey_contrast_probe.py ../shared/crdld/val /work/tmp/grey-probe 80   # round 29f: mono frames, contrast
 for n in grey clahe stretch; do edge-eval /work/tmp/grey-probe/$n --mode tiles --no-baseline --out /work/tmp/grey-probe/eval-$n --no-progress; done
+# round 30 (thirty-third session): pseudo-labels made by gdr1 (round 29's best val) in gdq2's recipe
+python -m export.pseudo --data ../shared/crdld/unlabelled --out /work/data/pseudo2 --model /work/cand/gdr1/models/croprow_unet_int8.onnx
+bash <(grep -v '^#' runs/gdp3/COMMAND.txt)     # the training run (background; 4 epochs)
+bash runs/s33/round30.sh                        # gdp3, gdp3-50avg scored; compare-round30.txt
