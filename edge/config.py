@@ -452,12 +452,12 @@ def config_origin(path: Path | str | None = None, environ: dict[str, str] | None
                   overrides: dict[str, Any] | None = None) -> str:
     """Where ``load_config`` takes a config from, as its errors name it: the file (or the built-in
     defaults), then `` + CROPROW__* environment`` and `` + command line`` where those add anything."""
-    origin = "built-in defaults" if path is None else str(Path(path))
-    if _env_overrides(dict(os.environ if environ is None else environ)):
-        origin += f" + {ENV_PREFIX}* environment"
-    if overrides:
-        origin += " + command line"
-    return origin
+    return _origin(path, bool(_env_overrides(dict(os.environ if environ is None else environ))), bool(overrides))
+
+
+def _origin(path: Path | str | None, env: bool, overrides: bool) -> str:
+    return (("built-in defaults" if path is None else str(Path(path)))
+            + (f" + {ENV_PREFIX}* environment" if env else "") + (" + command line" if overrides else ""))
 
 
 def load_config(path: Path | str | None = None, environ: dict[str, str] | None = None,
@@ -477,9 +477,9 @@ def load_config(path: Path | str | None = None, environ: dict[str, str] | None =
             raise ConfigError(f"{path}: cannot read config file: {e}") from None
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(f"{path}: not valid TOML: {e}") from None
-    data = _merge(data, _env_overrides(dict(os.environ if environ is None else environ)))
-    origin = config_origin(path, environ, overrides)
-    data = _merge(data, overrides or {})
+    env = _env_overrides(dict(os.environ if environ is None else environ))
+    origin = _origin(path, bool(env), bool(overrides))
+    data = _merge(_merge(data, env), overrides or {})
     try:
         return Config.model_validate(data)
     except ValidationError as e:

@@ -723,7 +723,8 @@ def main(argv: list[str] | None = None) -> int:
     from edge.record import RecordError
 
     try:
-        cfg = load_config(args.config, overrides=overrides_from_args(args))
+        overrides = overrides_from_args(args)
+        cfg = load_config(args.config, overrides=overrides)
     except ConfigError as e:
         return _fail(EXIT_CONFIG, str(e))
     except LiveViewError as e:
@@ -761,7 +762,7 @@ def main(argv: list[str] | None = None) -> int:
     except ModelError as e:
         return _fail(EXIT_MODEL, f"model error: {e}")
     if args.check:
-        return _check(cfg, pipeline, config_origin(args.config, overrides=overrides_from_args(args)))
+        return _check(cfg, pipeline, config_origin(args.config, overrides=overrides))
     try:
         # a live camera that is absent at start does not fail here: its read() raises
         # SourceLost (-> no_camera stops) and keeps reconnecting
