@@ -11,7 +11,9 @@ extent the label fit gives it, ``lab.labels.label_rows``, which continues a row'
 CRDA's ground truth does), drawn 7 px wide at 512 px as CRDLD's lines are. A label is kept as drawn where that is
 undefined (fewer than 3 rows, a curved one) and where the redraw would move any row more than
 ``--max-shift-px`` at y = 400 of 512 px (nearly parallel rows, whose common point is ill-conditioned, or a
-bent hand-drawn line): there the refit is not the better label.
+bent hand-drawn line): there the refit is not the better label. The two halves of that can be taken apart:
+``--extent drawn`` keeps each row to the image rows the annotator drew it over (many hand-drawn rows stop short
+of the bottom border), ``--lines own`` keeps each row's own line and only draws it out to the border.
 
 ``OUT/train/image`` and ``OUT/val`` are symbolic links to the source, so val keeps its hand-drawn labels
 and every score (``edge-train``'s epoch choice, ``edge-eval``) is against them; train with
@@ -54,7 +56,15 @@ class Refit:
     shifts_px: tuple[float, ...] = ()
 
 
-def refit_label(label: np.ndarray, max_shift_px: float = 12.0) -> Refit:
+def _drawn_extent(on: np.ndarray, row, near_px: float = 6.0) -> tuple[float, float] | None:
+    """(y_min, y_max) of the label's own pixels within ``near_px`` of ``row``'s line, px; None with none."""
+    ys, xs = np.nonzero(on)
+    near = np.abs(xs - np.asarray(row.x_at(ys.astype(np.float64)))) <= near_px
+    return (float(ys[near].min()), float(ys[near].max())) if near.any() else None
+
+
+def refit_label(label: np.ndarray, max_shift_px: float = 12.0, lines: str = "meet",
+                extent: str = "border") -> Refit:
     """Redraw one (SIZE, SIZE) {0, 1} label's straight rows through their common vanishing point.
 
     Parameters
@@ -63,6 +73,12 @@ def refit_label(label: np.ndarray, max_shift_px: float = 12.0) -> Refit:
         uint8 {0, 1} (or 0..255) row mask, white rows on black (``export.data.read_label``).
     max_shift_px : float
         The largest move of any row at y = 400 px that is still taken as a refit, px.
+    lines : {"meet", "own"}
+        ``meet``: the rows redrawn through their common point; ``own``: each row keeps its own least-squares
+        line (only the extent can change: with ``extent="border"``, the label's rows drawn out to the border).
+    extent : {"border", "drawn"}
+        ``border``: each row over the label fit's extent, continued to the image border as CRDA's ground
+        truth is; ``drawn``: only over the image rows the annotator drew it (its own pixels' y range).
 
     Returns
     -------
@@ -80,21 +96,38 @@ def refit_label(label: np.ndarray, max_shift_px: float = 12.0) -> Refit:
     >>> refit_label(lab, max_shift_px=1.0).label is None  # a move past the bound keeps the hand-drawn label
     True
     """
+    if lines not in ("meet", "own") or extent not in ("border", "drawn"):
+        raise ValueError(f"refit_label: lines {lines!r} / extent {extent!r} (expected meet|own, border|drawn)")
     rows = label_rows(label)
-    met = rows_through_one_point(rows, SIZE, SIZE)
-    if met is None or len(met) != len(rows):
-        return Refit(None, "fewer than 3 rows or a curved one" if met is None else "a redrawn row leaves the image")
-    lines, shifts = [], []
+    if lines == "meet":
+        met = rows_through_one_point(rows, SIZE, SIZE)
+        if met is None or len(met) != len(rows):
+            return Refit(None, "fewer than 3 rows or a curved one" if met is None else "a redrawn row leaves the image")
+    else:
+        if not rows:
+            return Refit(None, "no rows")
+        met = rows
+    on = label > 0
+    polylines, shifts = [], []
     for old, new in zip(rows, met, strict=True):
         lo, hi = float(old.points[:, 1].min()), float(old.points[:, 1].max())
+        if extent == "drawn":
+            drawn = _drawn_extent(on, old)
+            if drawn is None:
+                return Refit(None, "a row without pixels of its own")
+            lo, hi = max(lo, drawn[0]), min(hi, drawn[1])
         keep = (new.points[:, 1] >= lo) & (new.points[:, 1] <= hi)
         if keep.sum() < 2:
             return Refit(None, "a redrawn row leaves the image")
-        lines.append(new.points[keep])
+        pts = new.points[keep]
+        if extent == "drawn":  # the exact drawn ends, not the nearest polyline samples inside them
+            ends = np.array([[float(new.x_at(hi)), hi], [float(new.x_at(lo)), lo]], np.float32)
+            pts = np.concatenate([ends[:1], pts, ends[1:]])
+        polylines.append(pts)
         shifts.append(abs(float(new.x_at(SHIFT_AT_Y)) - float(old.x_at(SHIFT_AT_Y))))
     if max(shifts) > max_shift_px:
         return Refit(None, f"a row would move {max(shifts):.1f} px > {max_shift_px:g} px", tuple(shifts))
-    return Refit(draw_label(lines, (SIZE, SIZE)), "redrawn", tuple(shifts))
+    return Refit(draw_label(polylines, (SIZE, SIZE)), "redrawn", tuple(shifts))
 
 
 def _link(link: Path, target: Path) -> None:
@@ -109,6 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, required=True, help="new root (train/label refitted; train/image, val linked)")
     ap.add_argument("--max-shift-px", type=float, default=12.0,
                     help="keep a label as drawn where the refit moves a row more than this at y = 400 of 512 px")
+    ap.add_argument("--lines", choices=("meet", "own"), default="meet",
+                    help="meet: rows redrawn through their common point (default); own: each row's own line")
+    ap.add_argument("--extent", choices=("border", "drawn"), default="border",
+                    help="border: rows continued to the image border as CRDA's ground truth (default); "
+                         "drawn: only where the annotator drew them")
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
     try:
@@ -131,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     refits = []  # every label read and refitted before anything is written: a bad one leaves no half-made root
     for _, lp in tqdm(pairs, desc="edge-refit", disable=a.no_progress, file=sys.stderr):
         try:
-            refits.append(refit_label(read_label(lp, (SIZE, SIZE)), a.max_shift_px))
+            refits.append(refit_label(read_label(lp, (SIZE, SIZE)), a.max_shift_px, a.lines, a.extent))
         except ValueError as e:  # an unreadable label
             print(f"edge-refit: {e}", file=sys.stderr)
             return 2
@@ -154,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
             log.write(json.dumps({"image": img.name, "redrawn": r.label is not None, "reason": r.reason,
                                   "shifts_px": [round(s, 2) for s in r.shifts_px]}) + "\n")
     med = f"; median row move at y = 400 px {np.median(shifts):.1f} px" if shifts else ""
-    print(f"edge-refit: {redrawn} of {len(pairs)} train labels redrawn through one point{med}; train with "
+    how = {"meet": "through one point", "own": "on their own lines"}[a.lines]
+    print(f"edge-refit: {redrawn} of {len(pairs)} train labels redrawn {how} ({a.extent} extent){med}; train with "
           f"edge-train --data {a.out}")
     return 0
 

@@ -50,6 +50,24 @@ def test_rows_that_nearly_meet_are_redrawn_through_one_point_over_the_label_fits
     assert ys.max() > 380  # the third row now runs on past y = 300 to the image's right edge
 
 
+def test_the_two_halves_of_the_refit_can_be_taken_one_at_a_time() -> None:
+    # three rows that nearly meet; the right one drawn only from y = 300 up
+    short = _label([((60, 511), (236, 0)), ((256, 511), (266, 0)), ((452, 300), (276, 0))])
+    right = (short > 0)[:, 400:]
+    # drawn extent: through one point, but nothing below where the annotator started the right row
+    out = refit.refit_label(short, extent="drawn")
+    assert out.reason == "redrawn" and max(out.shifts_px) < 12
+    assert _meeting_spread(out.label > 0) < 0.2 * _meeting_spread(short)
+    assert np.flatnonzero((out.label > 0)[:, 400:].any(axis=1)).max() <= np.flatnonzero(right.any(axis=1)).max() + 8
+    # own lines: no row moves, the right row is continued down to the image border along its own line
+    own = refit.refit_label(short, lines="own")
+    assert own.reason == "redrawn" and max(own.shifts_px) < 1e-6
+    assert np.flatnonzero((own.label > 0)[:, 480:].any(axis=1)).max() > 380
+    assert _meeting_spread(own.label > 0) == pytest.approx(_meeting_spread(short), rel=0.2)
+    with pytest.raises(ValueError, match="extent"):
+        refit.refit_label(short, extent="sideways")
+
+
 def test_labels_the_refit_would_not_improve_are_kept_as_drawn() -> None:
     two = _label([((100, 511), (240, 0)), ((400, 511), (270, 0))])
     assert refit.refit_label(two).label is None and "fewer than 3" in refit.refit_label(two).reason
