@@ -672,6 +672,33 @@ def check_report(cfg: Config, info: ModelInfo, origin: str, source_note: str) ->
     ])
 
 
+def listen_in_use(endpoint: str) -> bool:
+    """Whether a ``tcp/HOST:PORT`` (or ``tcp/[V6]:PORT``) listen endpoint is being listened on now, by any
+    process: a bind with SO_REUSEADDR (as a listener binds) fails only against a listening socket, not a
+    closed connection's TIME_WAIT. Other protocols, and endpoints it cannot parse, are False (not tried).
+
+    >>> listen_in_use("udp/127.0.0.1:7447"), listen_in_use("tcp/not-a-port")
+    (False, False)
+    """
+    import socket
+
+    proto, _, addr = endpoint.partition("/")
+    host, _, port = addr.split("#")[0].rpartition(":")
+    if proto != "tcp" or not port.isdigit() or not host:
+        return False
+    host = host.strip("[]")
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as sk:
+        sk.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sk.bind((host, int(port)))
+        except OSError as e:
+            import errno
+
+            return e.errno == errno.EADDRINUSE
+    return False
+
+
 def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
     """``--check``: the source as far as it can be tried without taking it from a running service, then
     ``check_report`` on stdout; the daemon's exit status for a source that cannot be opened."""
@@ -695,6 +722,10 @@ def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
     except SourceError as e:
         return _fail(EXIT_NOINPUT, f"source error: {e}")
     report = check_report(cfg, pipeline.model.info, origin, note)
+    taken = [e for e in cfg.zenoh.listen if listen_in_use(e)]
+    if taken:  # a note, not a failure: the check is also run beside the running service, which holds them
+        report += (f"\n  listen    {', '.join(taken)} in use now: by this service if it runs, otherwise a start "
+                   f"would exit {EXIT_UNAVAILABLE}")
     if cfg.record.path is not None:
         why = _cannot_record(Path(cfg.record.path))
         if why is not None:

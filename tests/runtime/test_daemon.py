@@ -202,7 +202,7 @@ def test_a_bad_flag_is_named_as_the_command_line_not_the_defaults(tmp_path: Path
 def test_check_reports_what_would_run_and_opens_no_session(assets: dict[str, Path], tmp_path: Path):
     """``edge-daemon --check`` (a real process): exit 0 and one line a stage when the service would start, even
     with its listen port held by another process (the check opens no Zenoh session, where a real start is exit
-    69); the daemon's own exit status and one line for a missing replay, a bad model, a bad field."""
+    69: the check notes the port in use, the running service may be what holds it); the daemon's own exit status and one line for a missing replay, a bad model, a bad field."""
     import socket
 
     port = free_port()
@@ -215,10 +215,11 @@ def test_check_reports_what_would_run_and_opens_no_session(assets: dict[str, Pat
         assert p.returncode == 0, p.stderr
         lines = p.stdout.strip().splitlines()
         assert lines[0] == "edge-daemon --check: built-in defaults + command line: the service would start"
-        assert [ln.split()[0] for ln in lines[1:]] == ["source", "model", "zenoh", "steering"]
+        assert [ln.split()[0] for ln in lines[1:]] == ["source", "model", "zenoh", "steering", "listen"]
         assert f"replay {assets['frames']} (opened)" in lines[1] and "tiny" in lines[2]
         assert f"listen tcp/127.0.0.1:{port}" in lines[3] and "croprow/chk/steering" in lines[3]
         assert "set [steering.mount] for your robot" in lines[4]
+        assert f"tcp/127.0.0.1:{port} in use now" in lines[5] and "would exit 69" in lines[5]  # a note, still 0
         p = subprocess.run(daemon_args("--check", "--replay", str(assets["frames"]), *base, "--record",
                                        str(tmp_path / "new" / "run.mcap")), capture_output=True, text=True,
                            timeout=60, env=clean_env())
@@ -227,6 +228,9 @@ def test_check_reports_what_would_run_and_opens_no_session(assets: dict[str, Pat
         started = subprocess.run(daemon_args("--replay", str(assets["frames"]), *base), capture_output=True,
                                  text=True, timeout=60, env=clean_env())
         assert started.returncode == 69, started.stderr  # the port is taken: a real start refuses
+    p = subprocess.run(daemon_args("--check", "--replay", str(assets["frames"]), *base), capture_output=True,
+                       text=True, timeout=60, env=clean_env())
+    assert p.returncode == 0 and "in use" not in p.stdout and len(p.stdout.strip().splitlines()) == 5, p.stdout
     cases = ((["--replay", str(tmp_path / "none")], 66, "does not exist"),
              (["--replay", str(assets["frames"]), "--model", str(tmp_path / "none.onnx")], 65, "none.onnx"),
              (["--replay", str(assets["frames"]), "--rate", "0"], 78, "source.rate_hz"),
