@@ -88,6 +88,14 @@ CROPS: dict[str, PlantLook] = {
     "lettuce": PlantLook(leaves=(8, 14), leaf_length_m=(0.05, 0.1), leaf_width=(0.8, 1.1), petiole=(0.05, 0.15),
                          elevation_deg=(15.0, 45.0), droop_deg=(0.0, 25.0),
                          bgr_lo=(60, 150, 110), bgr_hi=(110, 200, 170), shine=0.2),
+    # held out: never in a training profile (``lab.render_set``), so the suite's onion and brassica sets are
+    # crops no model has seen rendered: thin upright tubular leaves, and broad waxy blue-green ones
+    "onion": PlantLook(leaves=(3, 6), leaf_length_m=(0.14, 0.3), leaf_width=(0.04, 0.07), petiole=(0.0, 0.02),
+                       elevation_deg=(60.0, 85.0), droop_deg=(10.0, 50.0), bgr_lo=(80, 125, 85),
+                       bgr_hi=(125, 165, 125), shine=0.35),
+    "brassica": PlantLook(leaves=(6, 10), leaf_length_m=(0.09, 0.18), leaf_width=(0.8, 1.05), petiole=(0.1, 0.25),
+                          elevation_deg=(20.0, 55.0), droop_deg=(0.0, 30.0), bgr_lo=(100, 130, 90),
+                          bgr_hi=(145, 172, 130), shine=0.4),
 }
 WEEDS: dict[str, PlantLook] = {
     "grass": PlantLook(leaves=(2, 5), leaf_length_m=(0.04, 0.12), leaf_width=(0.05, 0.1), petiole=(0.0, 0.02),
@@ -104,7 +112,7 @@ class FieldParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    crop: Literal["sugar_beet", "maize", "lettuce"] = "sugar_beet"
+    crop: Literal["sugar_beet", "maize", "lettuce", "onion", "brassica"] = "sugar_beet"
     row_spacing_m: float = Field(0.5, gt=0.1, le=2.0)
     radius_m: float = Field(0.0, description="0 = straight rows; > 0 rows turn left, < 0 right (radius of row 0)")
     plant_pitch_m: float = Field(0.18, gt=0.02, description="mean spacing of plants along a row")

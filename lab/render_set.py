@@ -26,6 +26,9 @@ Profiles
     ``headland``: randomised for training, the end of the row: a ``dr`` field whose crop rows all end
     0.5-12 m ahead of the camera (``FieldParams.row_end_s``), bare soil and weeds beyond, so the label
     lines stop at the last plant of each row, as the end-of-row tracker reads the mask.
+    Held-out crops for the suite (``lab.suite.HELD_OUT``; no randomised profile draws these crops): ``onion``
+    (thin upright leaves, rows 0.35 m apart, plants 6 cm apart) and ``brassica`` (broad blue-green plants
+    0.45 m apart along rows 0.6 m apart), the CRDLD camera, pose and light varied as for the fixed sets.
 
 Labelled rows: as in CRDLD, the rows the robot works between: those whose straight fit meets the
 image bottom within [-0.35 W, 1.35 W] (CRDLD labels 2-5 such rows per image and none near the horizon
@@ -51,7 +54,7 @@ from lab.render import Field, FieldParams, FieldRenderer, RenderError, _pose_on_
 
 # (append only: a profile's position seeds its frames)
 PROFILES = ("dr", "maize", "lettuce", "beet-late", "wide-canopy", "narrow-rows", "dense-weeds", "other-cameras",
-            "sparse", "headland")
+            "sparse", "headland", "onion", "brassica")
 RENDER_SIZE = (640, 360)      # rendered frame (16:9), squashed to OUT_SIZE like CRDLD
 OUT_SIZE = 512
 BOTTOM_RANGE = (-0.35, 1.35)  # labelled rows: x at the image bottom within this share of the width
@@ -156,6 +159,9 @@ _FIXED: dict[str, dict] = {
     "narrow-rows": dict(crop="sugar_beet", row_spacing_m=0.2, plant_pitch_m=0.06, plant_scale=0.35,
                         across_jitter_m=0.004),
     "dense-weeds": dict(crop="sugar_beet", row_spacing_m=0.5, plant_pitch_m=0.18, plant_scale=1.0, weeds_per_m2=35.0),
+    # held-out crops (no training profile renders them)
+    "onion": dict(crop="onion", row_spacing_m=0.35, plant_pitch_m=0.06, plant_scale=1.0, across_jitter_m=0.008),
+    "brassica": dict(crop="brassica", row_spacing_m=0.6, plant_pitch_m=0.45, plant_scale=1.5, missing_prob=0.04),
 }
 
 

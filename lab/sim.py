@@ -50,6 +50,7 @@ from edge.source import Frame
 from edge.steering import SteeringEstimate, SteeringEstimator
 from lab.render import (
     CRDLD_MOUNT,
+    CROPS,
     Field,
     FieldParams,
     FieldRenderer,
@@ -443,7 +444,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--headland", action="store_true", help="the rows end after --distance; a headland follows")
     ap.add_argument("--depth", action="store_true", help="frames carry aligned (flat-ground) depth")
     ap.add_argument("--spacing", type=float, help="row spacing, m (scenario default; beet 0.5)")
-    ap.add_argument("--crop", choices=["sugar_beet", "maize", "lettuce"], help="crop (scenario default)")
+    ap.add_argument("--crop", choices=list(CROPS), help="crop (scenario default)")
     ap.add_argument("--plant-scale", type=float, help="plant size multiplier (scenario default; 1)")
     ap.add_argument("--weeds", type=float, help="weeds per m2 (scenario default; 0.5)")
     ap.add_argument("--gaps", type=float, help="chance of a long gap per 3 m of row (default 0.06)")

@@ -11,7 +11,10 @@ on every run) or a rendered set (``lab.render_set``: seed -> the same frames):
 * mount (height, pitch, roll, lens): image and label move together by the ground-plane homography;
   the label's rows are moved as lines and redrawn at CRDLD's width;
 * rendered sets (maize, lettuce, late-growth beet, wide canopies, many narrow rows of tiny
-  seedlings, dense weeds, other cameras): exact labels from the renderer.
+  seedlings, dense weeds, other cameras): exact labels from the renderer;
+* held-out crops (``crop:onion``, ``crop:brassica``): rendered crops that no training profile renders
+  (thin upright onion leaves in narrow rows, broad blue-green brassica plants far apart along the row), so
+  they measure what the renders taught beyond the crops they showed.
 
 Each image runs through ``edge.pipeline.Pipeline`` (the runtime's tiling mode) and through the
 ExG + Otsu + Hough baseline (``lab.baseline``) exactly as ``edge-eval`` runs them; metrics are
@@ -47,6 +50,7 @@ from lab.plotting import pyplot_or_none
 log = logging.getLogger("lab.suite")
 SIZE = 512
 RENDERED = ("maize", "lettuce", "beet-late", "wide-canopy", "narrow-rows", "dense-weeds", "other-cameras")
+HELD_OUT = ("onion", "brassica")  # rendered crops no training profile renders: conditions crop:onion, crop:brassica
 RENDER_SEED = 20261215
 #: table columns: (aggregate key, header, format)
 KEYS = [("crda", "CRDA", "{:.3f}"), ("row_precision", "row P", "{:.3f}"), ("row_recall", "row R", "{:.3f}"),
@@ -110,11 +114,12 @@ def rendered_set(profile: str, count: int, root: Path) -> Path:
 def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rendered: int = 20,
               conditions: list[str] | None = None, render_dir: Path | None = None, progress: bool = True) -> dict:
     """Score every condition; write suite.json, report.md, suite.png into ``out_dir``; return the summary."""
-    names = conditions or ["clean", *CONDITIONS, *(f"render:{p}" for p in RENDERED)]
-    unknown = [n for n in names if n != "clean" and n not in CONDITIONS and n.removeprefix("render:") not in RENDERED]
+    rendered_names = [f"render:{p}" for p in RENDERED] + [f"crop:{p}" for p in HELD_OUT]
+    names = conditions or ["clean", *CONDITIONS, *rendered_names]
+    unknown = [n for n in names if n != "clean" and n not in CONDITIONS and n not in rendered_names]
     if unknown:
         raise ValueError(f"unknown condition(s) {', '.join(unknown)}; choose from clean, "
-                         f"{', '.join(CONDITIONS)}, {', '.join('render:' + p for p in RENDERED)}")
+                         f"{', '.join(CONDITIONS)}, {', '.join(rendered_names)}")
     pairs = [(i, lab) for i, lab in list_labelled(data_dir) if lab is not None][:limit]
     base: list[tuple[np.ndarray, np.ndarray, str]] = []
     for ip, lp in pairs:
@@ -123,7 +128,7 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
             print(f"edge-suite: {ip}: unreadable image or label, skipped", file=sys.stderr)
             continue
         base.append((it[0], it[1], ip.name))
-    if not base and any(not n.startswith("render:") for n in names):
+    if not base and any(n not in rendered_names for n in names):
         raise FileNotFoundError(f"{data_dir}: no readable labelled images")
     ev = Evaluator(cfg, [cfg.tiling.mode], True, SIZE, 16 / 9)
     methods = ev.methods()
@@ -135,15 +140,16 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
     try:
         for name in tqdm(names, desc="edge-suite", disable=not progress, file=sys.stderr):
             t0 = time.time()
-            if name.startswith("render:"):
-                prof = name.removeprefix("render:")
+            if name in rendered_names:
+                prof = name.split(":", 1)[1]
                 folder = rendered_set(prof, rendered, Path(render_dir))
                 items = []
                 for ip, lp in list_labelled(folder):
                     it = load_item(ip, lp) if lp is not None else None
                     if it is not None:
                         items.append((it[0], it[1], ip.name))
-                group, desc = "rendered", f"edge-render-set --profile {prof} --count {rendered} --seed {RENDER_SEED}"
+                group = "rendered" if name.startswith("render:") else "held-out crop"
+                desc = f"edge-render-set --profile {prof} --count {rendered} --seed {RENDER_SEED}"
             elif name == "clean":
                 items, group, desc = base, "reference", "the val images as they are"
             else:

@@ -22,10 +22,12 @@ def tiny_val(tmp_path_factory) -> Path:
 def test_suite_scores_model_and_baseline_per_condition(tiny_val: Path, tmp_path: Path) -> None:
     out = tmp_path / "suite"
     rc = main([str(tiny_val), "--out", str(out), "--rendered", "1", "--render-dir", str(tmp_path / "r"),
-               "--conditions", "clean,greyscale,height-1.5m,render:lettuce", "--no-progress", "--threads", "1"])
+               "--conditions", "clean,greyscale,height-1.5m,render:lettuce,crop:onion", "--no-progress", "--threads", "1"])
     assert rc == 0
     s = json.loads((out / "suite.json").read_text())
-    assert [c["condition"] for c in s["conditions"]] == ["clean", "greyscale", "height-1.5m", "render:lettuce"]
+    assert [c["condition"] for c in s["conditions"]] == ["clean", "greyscale", "height-1.5m", "render:lettuce",
+                                                         "crop:onion"]
+    assert [c["group"] for c in s["conditions"]][-2:] == ["rendered", "held-out crop"]
     assert len(s["methods"]) == 2 and s["methods"][-1] == "exg-otsu-hough"
     for c in s["conditions"]:
         assert c["n_images"] >= 1
@@ -40,7 +42,8 @@ def test_suite_scores_model_and_baseline_per_condition(tiny_val: Path, tmp_path:
     assert "labels' limit (CRDA) |" in md
     # the same run gives the same numbers (conditions and rendered sets are deterministic)
     rc = eval_main(["--suite", str(tiny_val), "--out", str(tmp_path / "again"), "--rendered", "1",
-                    "--render-dir", str(tmp_path / "r2"), "--conditions", "clean,greyscale,height-1.5m,render:lettuce",
+                    "--render-dir", str(tmp_path / "r2"), "--conditions",
+                    "clean,greyscale,height-1.5m,render:lettuce,crop:onion",
                     "--no-progress", "--threads", "1"])
     assert rc == 0
     t = json.loads((tmp_path / "again" / "suite.json").read_text())
@@ -51,3 +54,18 @@ def test_unknown_condition_is_one_clear_line(tiny_val: Path, tmp_path: Path, cap
     assert main([str(tiny_val), "--out", str(tmp_path / "x"), "--conditions", "clean,fog"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "fog" in err[0]
+
+
+def test_the_held_out_crops_are_in_no_training_profile() -> None:
+    """crop:onion and crop:brassica measure crops no model saw rendered: no randomised (training) profile draws
+    them, over many frames of each."""
+    import numpy as np
+
+    from lab.render_set import PROFILES, RANDOM_PROFILES
+    from lab.suite import HELD_OUT, RENDERED
+
+    assert set(HELD_OUT) <= set(PROFILES) and not set(HELD_OUT) & set(RENDERED)
+    for name, (sample, _) in RANDOM_PROFILES.items():
+        crops = {sample(np.random.default_rng([7, k]))[0].crop for k in range(300)}
+        assert not crops & set(HELD_OUT), name
+        assert "sugar_beet" in crops
