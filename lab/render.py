@@ -79,6 +79,25 @@ class PlantLook(BaseModel):
     bgr_hi: tuple[int, int, int] = (115, 178, 150)
     shine: float = 0.25                              # brightness spread between leaf halves
 
+    def mean_leaf_height_m(self, scale: float = 1.0, n: int = 6) -> float:
+        """Mean height of this plant's leaf midribs above the ground, m, at size ``scale`` (the plant's mean
+        size): where the visible leaf mass sits, the height at which ``label_height="canopy"`` draws a row.
+        The leaves' ranges are sampled on an ``n``-point grid each, as ``_plant_leaves`` builds them (elevation
+        falling linearly by the droop from base to tip; stems lift leaf ``i`` by ``i x stem_m``).
+
+        >>> round(CROPS["sugar_beet"].mean_leaf_height_m(), 4), round(CROPS["maize"].mean_leaf_height_m(), 4)
+        (0.0172, 0.1072)
+        """
+        q = (np.arange(n) + 0.5) / n
+        length = (self.leaf_length_m[0] + q * (self.leaf_length_m[1] - self.leaf_length_m[0])) * scale
+        elev = np.radians(self.elevation_deg[0] + q * (self.elevation_deg[1] - self.elevation_deg[0]))
+        droop = np.radians(self.droop_deg[0] + q * (self.droop_deg[1] - self.droop_deg[0]))
+        a = (np.arange(32) + 0.5) / 32  # along the midrib
+        theta = elev[:, None, None] - droop[None, :, None] * a[None, None, :]
+        z = np.cumsum(np.sin(theta), axis=2) / 32  # height per unit length along the midrib
+        stem = self.stem_m * ((self.leaves[0] + self.leaves[1]) / 2 - 1) / 2 * scale  # mean leaf index x step
+        return float(length.mean() * z.mean() + stem)
+
 
 CROPS: dict[str, PlantLook] = {
     "sugar_beet": PlantLook(),
@@ -564,8 +583,10 @@ def _leaves(plants: dict[str, np.ndarray], looks: list[PlantLook], scale: float,
 class FieldRenderer:
     """Renders camera frames of ``field`` seen through ``intrinsics`` mounted as ``mount``."""
 
-    def __init__(self, field: Field, intrinsics: Intrinsics | None = None, mount: CameraMount | None = None):
+    def __init__(self, field: Field, intrinsics: Intrinsics | None = None, mount: CameraMount | None = None,
+                 label_height_m: float = 0.0):
         self.field = field
+        self.label_height_m = float(label_height_m)  # the rows of the ground truth are drawn at this height, m
         self.intr = intrinsics or d435i_intrinsics(1280, 720)
         self.mount = mount or CRDLD_MOUNT
         xy, foot = ground_footprint(self.intr, self.mount)
@@ -640,7 +661,8 @@ class FieldRenderer:
         return Rendered(bgr=img, truth=truth, timings_ms=tm)
 
     def truth(self, pose: Pose) -> FrameTruth:
-        """Ground truth at ``pose`` (rows in view, followed row, heading and lateral offset)."""
+        """Ground truth at ``pose`` (rows in view, followed row, heading and lateral offset); the rows' image
+        polylines are their centre lines at ``label_height_m`` above the ground (0: on it)."""
         f = self.field
         k_f, heading, lateral = f.truth(pose)
         box = self._visible_box(pose)
@@ -712,7 +734,7 @@ class FieldRenderer:
             if len(s) < 2:
                 return None
         x, y = f.from_field(s, np.full(s.shape, k * f.params.row_spacing_m))
-        u, v, depth = self._world_to_pixel(pose, x, y)
+        u, v, depth = self._world_to_pixel(pose, x, y, self.label_height_m)
         return _clip_polyline(np.column_stack([u, v]), depth > 0.05, self.intr.width, self.intr.height)
 
     # -- shading stages ----------------------------------------------------------------------------

@@ -220,11 +220,20 @@ def _cut_converging(lines: list[np.ndarray], min_gap_px: float) -> list[np.ndarr
     return out
 
 
-def render_one(profile: str, seed: int, index: int,
-               end_ahead_m: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+LABEL_HEIGHTS = ("ground", "canopy")
+
+
+def render_one(profile: str, seed: int, index: int, end_ahead_m: float | None = None,
+               label_height: str = "ground", labels_only: bool = False) -> tuple[np.ndarray | None, np.ndarray, dict]:
     """(image 512x512 BGR, label 512x512 0/255, params record) of frame ``index``. ``end_ahead_m`` (``headland``
     only) puts the rows' end that far ahead instead of the drawn distance, every other draw the same: e.g. 1000 m
-    gives the frame's rows without their end."""
+    gives the frame's rows without their end. ``label_height``: ``ground`` draws each row's centre line on the
+    ground (where the wheels are), ``canopy`` at the crop's mean leaf height (``PlantLook.mean_leaf_height_m``),
+    where the visible row is: seen from above at an angle, a side row's leaves lie outward of its ground line by
+    that height's parallax. The image is the same either way; ``labels_only`` skips it (None), for new labels of
+    frames rendered before."""
+    if label_height not in LABEL_HEIGHTS:
+        raise ValueError(f"label_height must be one of {', '.join(LABEL_HEIGHTS)}, not {label_height!r}")
     rng = np.random.default_rng([seed, PROFILES.index(profile), index])
     sample, hard_sun_share = RANDOM_PROFILES.get(profile, (None, 0.0))
     params, mount, roll, hfov, extra = sample(rng) if sample else fixed_sample(profile, rng)
@@ -237,31 +246,39 @@ def render_one(profile: str, seed: int, index: int,
     if "end_ahead_m" in extra:
         params = params.model_copy(update={"row_end_s": s + extra["end_ahead_m"]})
     field = Field(params, seed=seed * 100003 + index)
-    ren = FieldRenderer(field, intr, mount)
+    label_z = params.look.mean_leaf_height_m(params.plant_scale) if label_height == "canopy" else 0.0
+    ren = FieldRenderer(field, intr, mount, label_height_m=label_z)
     pose = _pose_on_field(params, s, float(rng.uniform(-0.45, 0.45)) * params.row_spacing_m,
                           math.radians(float(rng.uniform(-8, 8))))
-    r = ren.render(pose, frame=index)
-    img = r.bgr
+    truth = ren.truth(pose) if labels_only else None
+    r = None if labels_only else ren.render(pose, frame=index)
+    truth = truth or r.truth
+    img = None if r is None else r.bgr
     w, h = intr.width, intr.height
     # roll about the optical axis = image rotation about the principal point; zoom so no corner is empty
     a = math.radians(abs(roll))
     zoom = math.cos(a) + (w / h) * math.sin(a)
     m = cv2.getRotationMatrix2D((intr.cx, intr.cy), roll, zoom)
-    if roll != 0.0:
+    if roll != 0.0 and img is not None:
         img = cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     lo, hi = BOTTOM_RANGE
     sx, sy = OUT_SIZE / w, OUT_SIZE / h
     lines = []
-    for row in r.truth.rows:
-        if not lo * w <= row.x_bottom <= hi * w:
+    ground = {row.index: row.x_bottom for row in truth.rows}
+    if label_z:  # which rows are labelled is decided on the ground, as for ground labels: only where they are moves
+        ren.label_height_m = 0.0
+        ground = {row.index: row.x_bottom for row in ren.truth(pose).rows}
+    for row in truth.rows:
+        if not lo * w <= ground.get(row.index, np.nan) <= hi * w:
             continue
         p = row.points.astype(np.float64)
         p = np.column_stack([p, np.ones(len(p))]) @ m.T
         lines.append(np.column_stack([(p[:, 0] + 0.5) * sx - 0.5, (p[:, 1] + 0.5) * sy - 0.5]))
     lines = _cut_converging(lines, 2 * max(2, round(LABEL_WIDTH_FRAC * OUT_SIZE)))
-    img = cv2.resize(img, (OUT_SIZE, OUT_SIZE), interpolation=cv2.INTER_AREA)
     u = extra["hard_sun"]
-    if u < hard_sun_share:  # hard sun: sharp cast shadows (poles, the robot) and glare
+    if img is not None:
+        img = cv2.resize(img, (OUT_SIZE, OUT_SIZE), interpolation=cv2.INTER_AREA)
+    if u < hard_sun_share and img is not None:  # hard sun: sharp cast shadows (poles, the robot) and glare
         img = cast_shadows(img, rng, n=int(rng.integers(1, 4)), darkness=float(rng.uniform(0.3, 0.6)),
                            edge_px=float(rng.uniform(0.5, 2.0)))
         if rng.random() < 0.4:
@@ -272,12 +289,13 @@ def render_one(profile: str, seed: int, index: int,
         cv2.polylines(lab, [np.round(p * 8).astype(np.int32)], False, 255, width, cv2.LINE_AA, 3)
     rec = {"index": index, "profile": profile, "field": params.model_dump(mode="json"),
            "mount": mount.model_dump(mode="json"), "roll_deg": round(roll, 3), "hfov_deg": round(hfov, 3),
-           "pose": list(pose), "rows_labelled": len(lines), "rows_in_view": len(r.truth.rows), **extra}
+           "pose": list(pose), "rows_labelled": len(lines), "rows_in_view": len(truth.rows),
+           "label_height_m": round(label_z, 4), **extra}
     return img, lab, rec
 
 
 def render_set(out: Path, profile: str, count: int, seed: int, start: int = 0, quality: int = 90,
-               progress: bool = True) -> int:
+               progress: bool = True, label_height: str = "ground") -> int:
     """Render frames ``start`` .. ``count - 1`` of the set into ``out``; returns the number written."""
     (out / "image").mkdir(parents=True, exist_ok=True)
     (out / "label").mkdir(parents=True, exist_ok=True)
@@ -285,7 +303,7 @@ def render_set(out: Path, profile: str, count: int, seed: int, start: int = 0, q
     n = 0
     with open(out / "params.jsonl", "a") as f:
         for i in range(start, count):
-            img, lab, rec = render_one(profile, seed, i)
+            img, lab, rec = render_one(profile, seed, i, label_height=label_height)
             if rec["rows_labelled"] < 2:
                 rec["skipped"] = "fewer than 2 labelled rows"
             else:
@@ -300,6 +318,36 @@ def render_set(out: Path, profile: str, count: int, seed: int, start: int = 0, q
     return n
 
 
+def relabel_set(src: Path, out: Path, profile: str, seed: int, label_height: str, progress: bool = True) -> int:
+    """New labels (``label_height``) for the frames of ``src``, a set rendered by ``render_set`` with this
+    ``profile`` and ``seed``: ``out``/label/N.png, ``out``/params.jsonl, ``out``/image a link to ``src``/image
+    (the images do not change; a frame ``src`` skipped stays skipped). Every frame's field and pose must match
+    ``src``'s record (and, for ground labels, its labelled rows), else ValueError naming the frame: a wrong seed
+    or profile is refused, not written. At canopy height a far row can leave the image or merge with its
+    neighbour, so a frame may have a row fewer there."""
+    src_recs = [json.loads(line) for line in (src / "params.jsonl").read_text().splitlines() if line.strip()]
+    if not src_recs:
+        raise ValueError(f"{src / 'params.jsonl'}: no frames")
+    recs, labels = [], []
+    for k, old in enumerate(src_recs):
+        _, lab, rec = render_one(profile, seed, int(old["index"]), label_height=label_height, labels_only=True)
+        if rec["field"] != old["field"] or rec["pose"] != old["pose"] or (
+                label_height == "ground" and rec["rows_labelled"] != old["rows_labelled"]):
+            raise ValueError(f"{src}: frame {old['index']} was not rendered with --profile {profile} --seed {seed}")
+        recs.append({**rec, **({"skipped": old["skipped"]} if "skipped" in old else {})})
+        labels.append(None if "skipped" in old else lab)
+        if progress and (k + 1) % 200 == 0:
+            print(f"edge-render-set: relabelled {k + 1}/{len(src_recs)}", file=sys.stderr, flush=True)
+    (out / "label").mkdir(parents=True, exist_ok=True)
+    if not (out / "image").exists():
+        (out / "image").symlink_to((src / "image").resolve(), target_is_directory=True)
+    for rec, lab in zip(recs, labels, strict=True):
+        if lab is not None:
+            cv2.imwrite(str(out / "label" / f"{rec['index']}.png"), lab)
+    (out / "params.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    return sum(lab is not None for lab in labels)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="edge-render-set", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, required=True, help="output folder (image/, label/, params.jsonl)")
@@ -308,12 +356,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--start", type=int, default=0, help="first index (to continue or split a set)")
     ap.add_argument("--quality", type=int, default=90, help="JPEG quality")
+    ap.add_argument("--label-height", choices=LABEL_HEIGHTS, default="ground",
+                    help="rows labelled on the ground (default) or at the crop's mean leaf height (the visible row)")
+    ap.add_argument("--labels-from", type=Path, metavar="SET",
+                    help="only new labels (--label-height) for SET, a set rendered with this --profile and --seed: "
+                         "OUT/image links to SET's images (--count and --start are not used)")
     a = ap.parse_args(argv)
+    if a.labels_from is not None:
+        try:
+            n = relabel_set(a.labels_from, a.out, a.profile, a.seed, a.label_height)
+        except FileNotFoundError as e:
+            print(f"edge-render-set: {e.filename}: not found (--labels-from needs a rendered set)", file=sys.stderr)
+            return 2
+        except (RenderError, OSError, ValueError, KeyError) as e:
+            print(f"edge-render-set: {e}", file=sys.stderr)
+            return 2
+        print(f"edge-render-set: wrote {n} {a.label_height} labels to {a.out} (images: {a.labels_from})")
+        return 0
     if a.count <= 0 or a.start < 0:
         print("edge-render-set: --count must be positive and --start >= 0", file=sys.stderr)
         return 2
     try:
-        n = render_set(a.out, a.profile, a.count, a.seed, a.start, a.quality)
+        n = render_set(a.out, a.profile, a.count, a.seed, a.start, a.quality, label_height=a.label_height)
     except (RenderError, OSError, ValueError) as e:
         print(f"edge-render-set: {e}", file=sys.stderr)
         return 2

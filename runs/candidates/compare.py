@@ -4,7 +4,7 @@
 
 "fails" counts the conditions that miss issue 15's suite targets: below the baseline's CRDA, below
 0.65, or greyscale below 0.70. Then the mean and minimum CRDA over the conditions made from real val
-images and over the rendered sets.
+images, over the rendered sets and (where the reports have them) over the held-out crops (crop:*).
 """
 
 import json
@@ -42,12 +42,14 @@ def main(paths: list[str]) -> None:
         print(cond.ljust(22), " ".join(f"{v:12.3f}" if v is not None else "n/a".rjust(12) for v in vals), f"  {base:.3f}")
     print("fails".ljust(22), " ".join(f"{f:12d}" for f in fails))
     for n, t in zip(names, tables, strict=True):
-        real = [v[0] for k, v in t.items() if not k.startswith("render:")]
+        real = [v[0] for k, v in t.items() if not k.startswith(("render:", "crop:"))]
         ren = [v[0] for k, v in t.items() if k.startswith("render:")]
+        held = [v[0] for k, v in t.items() if k.startswith("crop:") and v[0] is not None]
         def stat(v: list[float]) -> str:
             return f"mean {np.mean(v):.4f} min {min(v):.3f}" if v else "none"
 
-        print(f"{n[:12].ljust(12)} real-image conditions: {stat(real)}; rendered: {stat(ren)}")
+        print(f"{n[:12].ljust(12)} real-image conditions: {stat(real)}; rendered: {stat(ren)}"
+              + (f"; held-out crops: {stat(held)}" if held else ""))
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ def _table_crda(path: Path) -> float:
 def _suite(path: Path) -> tuple[float, float, int]:
     """(real-image mean, rendered mean, fails) of an edge-suite suite.json."""
     table = crda_table(json.loads(path.read_text()))
-    real = [v for c, (v, _) in table.items() if not c.startswith("render:")]
+    real = [v for c, (v, _) in table.items() if not c.startswith(("render:", "crop:"))]
     ren = [v for c, (v, _) in table.items() if c.startswith("render:")]
     return float(np.mean(real)), float(np.mean(ren)), sum(is_fail(c, v, base) for c, (v, base) in table.items())
 
@@ -42,23 +42,26 @@ def row(name: str) -> dict:
     d = Path("runs/candidates") / name
     v = json.loads((d / "eval-val" / "metrics.json").read_text())["tables"]["all"]["unet-tiles"]
     real, ren, fails = _suite(d / "suite" / "suite.json")
+    held = d / "suite-heldout" / "suite.json"  # (from round 31) the held-out crops, runs/s34/heldout.sh
+    held_crda = ({c: v for c, (v, _) in crda_table(json.loads(held.read_text())).items()} if held.is_file() else {})
     return {"name": name, "crda": v["crda"], "p": v["row_precision"], "r": v["row_recall"],
             "hit": v["centre_hit_rate"], "angle": v["centre_angle_err_deg"],
             "grey": _table_crda(d / "eval-val-grey.txt"), "fix": _table_crda(d / "eval-fixtures.txt"),
-            "real": real, "ren": ren, "fails": fails, "leak": _leak(d / "row-end-leak.txt")}
+            "real": real, "ren": ren, "fails": fails, "leak": _leak(d / "row-end-leak.txt"),
+            "held": " / ".join(f"{held_crda[c]:.3f}" for c in ("crop:onion", "crop:brassica") if c in held_crda) or "-"}
 
 
 def main(names: list[str]) -> None:
     rows = [row(n) for n in names]
     c = rows[0]
     print("| run | val CRDA | val P / R | centre hit / angle | greyscale val | fixtures | suite real mean | "
-          "suite rendered mean | fails | row-end leak | vs control: val / real / rendered |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "suite rendered mean | fails | row-end leak | held-out onion / brassica | vs control: val / real / rendered |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         delta = "-" if r is c else (f"{r['crda'] - c['crda']:+.3f} / {r['real'] - c['real']:+.3f} / "
                                     f"{r['ren'] - c['ren']:+.3f}")
         print(f"| `{r['name']}` | {r['crda']:.3f} | {r['p']:.3f} / {r['r']:.3f} | {r['hit']:.3f} / {r['angle']:.2f} deg | "
-              f"{r['grey']:.3f} | {r['fix']:.3f} | {r['real']:.3f} | {r['ren']:.3f} | {r['fails']} | {r['leak']} | {delta} |")
+              f"{r['grey']:.3f} | {r['fix']:.3f} | {r['real']:.3f} | {r['ren']:.3f} | {r['fails']} | {r['leak']} | {r['held']} | {delta} |")
 
 
 if __name__ == "__main__":

@@ -84,3 +84,44 @@ def test_headland_labels_stop_at_the_last_plant() -> None:
     exg = 2 * f[..., 1] - f[..., 0] - f[..., 2]
     beyond = on_far & ~on
     assert exg[beyond].mean() < exg[on].mean()
+
+
+def test_canopy_labels_move_side_rows_outward_by_the_leaves_parallax(tmp_path: Path, capsys) -> None:
+    """--label-height canopy: the same image, each row drawn at the crop's mean leaf height, so side rows move
+    outward (a line above the ground seen from a camera above it spreads from the point below the camera) and the
+    row under the camera barely moves; --labels-from redraws a rendered set's labels only, byte for byte for
+    ground labels, and refuses a set of another seed in one line."""
+    from lab import metrics
+
+    img_g, lab_g, rec_g = render_one("beet-late", 3, 0)
+    img_c, lab_c, rec_c = render_one("beet-late", 3, 0, label_height="canopy")
+    assert np.array_equal(img_g, img_c) and rec_g["label_height_m"] == 0 and rec_c["label_height_m"] > 0.05
+    g = sorted(float(r.x_at(450.0)) for r in metrics.gt_rows_from_label((lab_g > 127).astype(np.uint8)))
+    c = sorted(float(r.x_at(450.0)) for r in metrics.gt_rows_from_label((lab_c > 127).astype(np.uint8)))
+    assert len(g) == len(c) >= 3
+    spread_g, spread_c = g[-1] - g[0], c[-1] - c[0]
+    assert spread_c > 1.05 * spread_g
+    centre = int(np.argmin([abs(x - 255.5) for x in g]))
+    assert abs(c[centre] - g[centre]) < 0.25 * abs(c[0] - g[0])
+    src = tmp_path / "src"
+    assert main(["--out", str(src), "--profile", "lettuce", "--count", "3", "--seed", "2"]) == 0
+    assert main(["--out", str(tmp_path / "g"), "--profile", "lettuce", "--seed", "2", "--labels-from", str(src)]) == 0
+    for p in sorted((src / "label").glob("*.png")):
+        assert (tmp_path / "g" / "label" / p.name).read_bytes() == p.read_bytes()
+    assert (tmp_path / "g" / "image").resolve() == (src / "image").resolve()
+    assert main(["--out", str(tmp_path / "c"), "--profile", "lettuce", "--seed", "2", "--label-height", "canopy",
+                 "--labels-from", str(src)]) == 0
+    capsys.readouterr()
+    assert main(["--out", str(tmp_path / "x"), "--profile", "lettuce", "--seed", "9", "--labels-from", str(src)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--seed 9" in err[0] and not (tmp_path / "x").exists()
+    assert main(["--out", str(tmp_path / "y"), "--profile", "lettuce", "--labels-from", str(tmp_path / "none")]) == 2
+
+
+def test_the_renderers_docstring_examples_run() -> None:
+    import doctest
+
+    import lab.render
+
+    result = doctest.testmod(lab.render, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0

@@ -8,7 +8,7 @@ import importlib
 import pytest
 
 MODULES = ["edge.evidence", "edge.messages", "edge.process", "edge.rows.extract", "edge.rows.threshold", "edge.rows.clustering",
-           "edge.rows.track"]
+           "edge.rows.track", "edge.daemon"]
 
 
 @pytest.mark.parametrize("name", MODULES)
