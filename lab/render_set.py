@@ -250,10 +250,11 @@ def render_one(profile: str, seed: int, index: int, end_ahead_m: float | None = 
     ren = FieldRenderer(field, intr, mount, label_height_m=label_z)
     pose = _pose_on_field(params, s, float(rng.uniform(-0.45, 0.45)) * params.row_spacing_m,
                           math.radians(float(rng.uniform(-8, 8))))
-    truth = ren.truth(pose) if labels_only else None
-    r = None if labels_only else ren.render(pose, frame=index)
-    truth = truth or r.truth
-    img = None if r is None else r.bgr
+    if labels_only:
+        img, truth = None, ren.truth(pose)
+    else:
+        rendered = ren.render(pose, frame=index)
+        img, truth = rendered.bgr, rendered.truth
     w, h = intr.width, intr.height
     # roll about the optical axis = image rotation about the principal point; zoom so no corner is empty
     a = math.radians(abs(roll))
