@@ -401,3 +401,20 @@ for n in grey clahe stretch; do edge-eval /work/tmp/grey-probe/$n --mode tiles -
 python -m export.pseudo --data ../shared/crdld/unlabelled --out /work/data/pseudo2 --model /work/cand/gdr1/models/croprow_unet_int8.onnx
 bash <(grep -v '^#' runs/gdp3/COMMAND.txt)     # the training run (background; 4 epochs)
 bash runs/s33/round30.sh                        # gdp3, gdp3-50avg scored; compare-round30.txt
+# round 31 (thirty-fourth session, 2026-12-25): round 29's refit in its two halves, each in gdr1's recipe
+python -m export.refit --data ../shared/crdld --out /work/data/crdld-own-border --lines own --extent border  # 747 of 747
+python -m export.refit --data ../shared/crdld --out /work/data/crdld-meet-drawn --lines meet --extent drawn  # 386 of 747
+bash runs/s34/round31.sh                        # trains gde1, gdm1 one after the other; scores them and their soups
+# the suite's held-out crops (crop:onion, crop:brassica) for scored candidates; side-row placement
+bash runs/s34/heldout.sh gds-50avg ctx4-s32 abl-base abl-render abl-pseudo abl-aug abl-all abl-refit gdp1 gdr1 gdq2 gdr2 fold3 sparse4 ends2
+python runs/s34/side_offset_eval.py gds=edge/models/croprow_unet_int8.onnx ctx4=/work/cand/ctx4-s32/models/croprow_unet_int8.onnx \
+  abl-base=/work/cand/abl-base/models/croprow_unet_int8.onnx abl-render=/work/cand/abl-render/models/croprow_unet_int8.onnx > runs/s34/side-offset-eval.txt
+# round 32: the renders' rows labelled at the crops' mean leaf height (the same images), in gdq2's recipe
+edge-render-set --out /work/data/render-dr1-canopy --profile dr --seed 1 --label-height canopy --labels-from /work/data/render-dr1
+edge-render-set --out /work/data/render-sparse1-canopy --profile sparse --seed 1 --label-height canopy --labels-from /work/data/render-sparse1
+bash runs/s34/round32.sh                        # trains gdc1, scores it and gdc1-50avg, held-out crops
+bash runs/s34/canopy_eval.sh gds=edge/models/croprow_unet_int8.onnx gdq2=/work/cand/gdq2/models/croprow_unet_int8.onnx \
+  abl-base=/work/cand/abl-base/models/croprow_unet_int8.onnx abl-render=/work/cand/abl-render/models/croprow_unet_int8.onnx > runs/s34/canopy-eval.txt
+python runs/s34/side_offset_eval.py gdq2=/work/cand/gdq2/models/croprow_unet_int8.onnx gdc1=/work/cand/gdc1/models/croprow_unet_int8.onnx >> runs/s34/side-offset-eval.txt
+# round 33: both label changes together (gdm1's CRDLD labels, gdc1's renders)
+bash runs/s34/round33.sh                        # trains gdmc1, scores it and gdmc1-50avg, held-out crops, canopy eval
