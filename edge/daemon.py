@@ -30,8 +30,9 @@ needs a restart): a last stop (``shutdown``) sent with congestion control BLOCK,
 times, then STOPPING=1, token and session closed.
 
 ``--check``: the configuration, the model and the source checked as a start would check them (a replay
-opened, the RealSense cameras listed without a stream), what would run printed, and the exit status a
-start would have (0: it would start); no Zenoh session, no camera stream, no steering.
+opened, the RealSense cameras listed without a stream, each TCP listen endpoint bound and let go), what would
+run printed, and the exit status a start would have (0: it would start); no Zenoh session, no camera stream,
+no steering. A listen port some process holds is a line, not a failure (the running service holds its own).
 
 Exit statuses (systemd ``RestartPreventExitStatus=`` lists the permanent ones)
     0 stopped by a signal or the replay ended; 64 (EX_USAGE) bad command line;
@@ -672,31 +673,33 @@ def check_report(cfg: Config, info: ModelInfo, origin: str, source_note: str) ->
     ])
 
 
-def listen_in_use(endpoint: str) -> bool:
-    """Whether a ``tcp/HOST:PORT`` (or ``tcp/[V6]:PORT``) listen endpoint is being listened on now, by any
-    process: a bind with SO_REUSEADDR (as a listener binds) fails only against a listening socket, not a
-    closed connection's TIME_WAIT. Other protocols, and endpoints it cannot parse, are False (not tried).
+def listen_problem(endpoint: str) -> tuple[bool, str] | None:
+    """What binding a ``tcp/HOST:PORT`` (or ``tcp/[V6]:PORT``) listen endpoint here would meet now: None when it
+    can be bound; ``(False, why)`` when some process listens on it (a bind with SO_REUSEADDR, as a listener binds,
+    fails only against a listening socket, not a closed connection's TIME_WAIT: the running service itself, or
+    another process); ``(True, why)`` when it cannot be bound at all (an address not on this host, a privileged
+    port), which a start always meets. Other protocols, and endpoints it cannot parse, are None (not tried).
 
-    >>> listen_in_use("udp/127.0.0.1:7447"), listen_in_use("tcp/not-a-port")
-    (False, False)
+    >>> listen_problem("udp/127.0.0.1:7447"), listen_problem("tcp/not-a-port")
+    (None, None)
+    >>> listen_problem("tcp/192.0.2.1:7447")  # TEST-NET-1: an address on no host
+    (True, 'Cannot assign requested address')
     """
+    import errno
     import socket
 
     proto, _, addr = endpoint.partition("/")
     host, _, port = addr.split("#")[0].rpartition(":")
     if proto != "tcp" or not port.isdigit() or not host:
-        return False
+        return None
     host = host.strip("[]")
-    family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    with socket.socket(family, socket.SOCK_STREAM) as sk:
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as sk:
         sk.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             sk.bind((host, int(port)))
         except OSError as e:
-            import errno
-
-            return e.errno == errno.EADDRINUSE
-    return False
+            return e.errno != errno.EADDRINUSE, e.strerror or str(e)
+    return None
 
 
 def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
@@ -722,7 +725,11 @@ def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
     except SourceError as e:
         return _fail(EXIT_NOINPUT, f"source error: {e}")
     report = check_report(cfg, pipeline.model.info, origin, note)
-    taken = [e for e in cfg.zenoh.listen if listen_in_use(e)]
+    problems = {e: listen_problem(e) for e in cfg.zenoh.listen}
+    for e, problem in problems.items():
+        if problem is not None and problem[0]:
+            return _fail(EXIT_UNAVAILABLE, f"zenoh: listen {e} cannot be bound on this host ({problem[1]})")
+    taken = [e for e, problem in problems.items() if problem is not None]
     if taken:  # a note, not a failure: the check is also run beside the running service, which holds them
         report += (f"\n  listen    {', '.join(taken)} in use now: by this service if it runs, otherwise a start "
                    f"would exit {EXIT_UNAVAILABLE}")

@@ -234,6 +234,7 @@ def test_check_reports_what_would_run_and_opens_no_session(assets: dict[str, Pat
     cases = ((["--replay", str(tmp_path / "none")], 66, "does not exist"),
              (["--replay", str(assets["frames"]), "--model", str(tmp_path / "none.onnx")], 65, "none.onnx"),
              (["--replay", str(assets["frames"]), "--rate", "0"], 78, "source.rate_hz"),
+             (["--replay", str(assets["frames"]), "--listen", "tcp/192.0.2.1:7447"], 69, "cannot be bound"),
              (["--replay", str(assets["frames"]), "--record", str(tmp_path)], 73, "is a folder"),
              (["--replay", str(assets["frames"]), "--record", "/proc/x/run.mcap"], 73, "/proc"))
     for argv, code, word in cases:
