@@ -65,7 +65,8 @@ def _drawn_extent(on: np.ndarray, row, near_px: float = 6.0) -> tuple[float, flo
 
 def refit_label(label: np.ndarray, max_shift_px: float = 12.0, lines: str = "meet",
                 extent: str = "border") -> Refit:
-    """Redraw one (SIZE, SIZE) {0, 1} label's straight rows through their common vanishing point.
+    """Redraw one (SIZE, SIZE) {0, 1} label's rows: its straight rows through their common vanishing point
+    (``lines="meet"``) or each on its own line (``"own"``), over the label fit's or the drawn extent.
 
     Parameters
     ----------
