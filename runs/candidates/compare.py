@@ -3,7 +3,7 @@
     python runs/candidates/compare.py runs/suite-shipped/suite.json runs/candidates/*/suite/suite.json
 
 "fails" counts the conditions that miss issue 15's suite targets: below the baseline's CRDA, below
-0.65, or greyscale below 0.70. Then the mean and minimum CRDA over the conditions made from real val
+0.65, or greyscale below 0.70 (the held-out crops, crop:*, are not issue 15's conditions and are not counted). Then the mean and minimum CRDA over the conditions made from real val
 images, over the rendered sets and (where the reports have them) over the held-out crops (crop:*).
 """
 
@@ -38,7 +38,7 @@ def main(paths: list[str]) -> None:
     for cond, (_, base) in tables[0].items():
         vals = [t.get(cond, (None, None))[0] for t in tables]
         for i, v in enumerate(vals):
-            fails[i] += is_fail(cond, v, base)
+            fails[i] += is_fail(cond, v, base) and not cond.startswith("crop:")  # held-out crops: reported apart
         print(cond.ljust(22), " ".join(f"{v:12.3f}" if v is not None else "n/a".rjust(12) for v in vals), f"  {base:.3f}")
     print("fails".ljust(22), " ".join(f"{f:12d}" for f in fails))
     for n, t in zip(names, tables, strict=True):

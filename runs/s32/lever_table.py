@@ -30,7 +30,8 @@ def _suite(path: Path) -> tuple[float, float, int]:
     table = crda_table(json.loads(path.read_text()))
     real = [v for c, (v, _) in table.items() if not c.startswith(("render:", "crop:"))]
     ren = [v for c, (v, _) in table.items() if c.startswith("render:")]
-    return float(np.mean(real)), float(np.mean(ren)), sum(is_fail(c, v, base) for c, (v, base) in table.items())
+    fails = sum(is_fail(c, v, base) for c, (v, base) in table.items() if not c.startswith("crop:"))  # issue 15's
+    return float(np.mean(real)), float(np.mean(ren)), fails  # conditions only: the held-out crops are reported apart
 
 
 def _leak(path: Path) -> str:
@@ -42,8 +43,9 @@ def row(name: str) -> dict:
     d = Path("runs/candidates") / name
     v = json.loads((d / "eval-val" / "metrics.json").read_text())["tables"]["all"]["unet-tiles"]
     real, ren, fails = _suite(d / "suite" / "suite.json")
-    held = d / "suite-heldout" / "suite.json"  # (from round 31) the held-out crops, runs/s34/heldout.sh
-    held_crda = ({c: v for c, (v, _) in crda_table(json.loads(held.read_text())).items()} if held.is_file() else {})
+    held = d / "suite-heldout" / "suite.json"  # (from round 31) the held-out crops: runs/s34/heldout.sh, or the suite
+    held_crda = {c: v for c, (v, _) in crda_table(json.loads((held if held.is_file() else d / "suite" / "suite.json")
+                                                             .read_text())).items() if c.startswith("crop:")}
     return {"name": name, "crda": v["crda"], "p": v["row_precision"], "r": v["row_recall"],
             "hit": v["centre_hit_rate"], "angle": v["centre_angle_err_deg"],
             "grey": _table_crda(d / "eval-val-grey.txt"), "fix": _table_crda(d / "eval-fixtures.txt"),
