@@ -418,3 +418,5 @@ bash runs/s34/canopy_eval.sh gds=edge/models/croprow_unet_int8.onnx gdq2=/work/c
 python runs/s34/side_offset_eval.py gdq2=/work/cand/gdq2/models/croprow_unet_int8.onnx gdc1=/work/cand/gdc1/models/croprow_unet_int8.onnx >> runs/s34/side-offset-eval.txt
 # round 33: both label changes together (gdm1's CRDLD labels, gdc1's renders)
 bash runs/s34/round33.sh                        # trains gdmc1, scores it and gdmc1-50avg, held-out crops, canopy eval
+# round 34: the shipped recipe (sparse1's fine-tune, then the half soup with gd4) on gdm1's refitted labels
+bash runs/s34/round34.sh                        # trains sparsem1, scores it and gdsm-50avg, held-out crops, canopy eval
