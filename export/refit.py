@@ -56,9 +56,9 @@ class Refit:
     shifts_px: tuple[float, ...] = ()
 
 
-def _drawn_extent(on: np.ndarray, row, near_px: float = 6.0) -> tuple[float, float] | None:
-    """(y_min, y_max) of the label's own pixels within ``near_px`` of ``row``'s line, px; None with none."""
-    ys, xs = np.nonzero(on)
+def _drawn_extent(ys: np.ndarray, xs: np.ndarray, row, near_px: float = 6.0) -> tuple[float, float] | None:
+    """(y_min, y_max) of the label pixels (``ys``, ``xs``: the label's on pixels) within ``near_px`` of ``row``'s
+    line, px; None with none."""
     near = np.abs(xs - np.asarray(row.x_at(ys.astype(np.float64)))) <= near_px
     return (float(ys[near].min()), float(ys[near].max())) if near.any() else None
 
@@ -108,12 +108,12 @@ def refit_label(label: np.ndarray, max_shift_px: float = 12.0, lines: str = "mee
         if not rows:
             return Refit(None, "no rows")
         met = rows
-    on = label > 0
+    on_ys, on_xs = np.nonzero(label > 0) if extent == "drawn" else (None, None)  # once for every row
     polylines, shifts = [], []
     for old, new in zip(rows, met, strict=True):
         lo, hi = float(old.points[:, 1].min()), float(old.points[:, 1].max())
         if extent == "drawn":
-            drawn = _drawn_extent(on, old)
+            drawn = _drawn_extent(on_ys, on_xs, old)
             if drawn is None:
                 return Refit(None, "a row without pixels of its own")
             lo, hi = max(lo, drawn[0]), min(hi, drawn[1])
