@@ -749,7 +749,9 @@ def _cannot_record(path: Path) -> str | None:
         return "is a folder"
     base = next(p for p in (path.parent, *path.parent.parents) if p.exists())
     try:
-        os.unlink(tempfile.mkstemp(dir=base, prefix=".edge-check-")[1])
+        fd, probe = tempfile.mkstemp(dir=base, prefix=".edge-check-")
+        os.close(fd)
+        os.unlink(probe)
     except OSError as e:
         return f"{base}: {e.strerror or e}"
     return None
