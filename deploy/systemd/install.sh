@@ -3,7 +3,8 @@
 #   sudo deploy/systemd/install.sh [--with-realsense]
 # Creates a venv under /opt/croprow-edge, installs the package (and pyrealsense2 with
 # --with-realsense), installs the unit, the RealSense udev rule and an example config (an
-# existing /etc/croprow-edge/croprow-edge.toml is kept), then reloads systemd and udev.
+# existing /etc/croprow-edge/croprow-edge.toml is kept), reloads systemd and udev, then runs
+# edge-daemon --check on the config (its exit status is the script's when it fails).
 # It does not enable or start the service: systemctl enable --now croprow-edge
 set -eu
 
@@ -58,23 +59,17 @@ else
     install -m 0640 "$HERE/croprow-edge.toml" "$CONF_DIR/croprow-edge.toml"
 fi
 
-echo "== checking the config and the model"
-# loads the config and the model the way the service will, without opening the camera
-"$VENV/bin/python" - "$CONF_DIR/croprow-edge.toml" <<'PY'
-import sys
-from edge.config import ConfigError, load_config
-from edge.inference import ModelError, RowModel
-try:
-    cfg = load_config(sys.argv[1])
-    m = RowModel(cfg.model.path, threads=cfg.model.threads)
-except (ConfigError, ModelError) as e:
-    sys.exit(f"install.sh: {e}")
-print(f"   config ok; model {m.info.name} ({m.info.sha256}) input {m.info.input_size}px")
-PY
-
 echo "== reloading systemd and udev"
 systemctl daemon-reload
 udevadm control --reload-rules
 udevadm trigger --subsystem-match=usb --subsystem-match=video4linux || true
 
+echo "== edge-daemon --check (the config, the model, the source and the listen ports, as a start would)"
+rc=0
+"$VENV/bin/edge-daemon" --check --config "$CONF_DIR/croprow-edge.toml" || rc=$?
+if [ "$rc" -ne 0 ]; then
+    echo "install.sh: installed, but edge-daemon --check exited $rc (the line above says why; exit statuses in" >&2
+    echo "install.sh: README.md): edit $CONF_DIR/croprow-edge.toml, run the check again, then enable the service" >&2
+    exit "$rc"
+fi
 echo "done. Start with: systemctl enable --now croprow-edge; logs: journalctl -u croprow-edge -f"

@@ -325,7 +325,7 @@ def test_example_config_loads_and_udev_rule_and_install_script_are_sound():
     assert subprocess.run(["sh", "-n", str(install)], capture_output=True).returncode == 0
     text = install.read_text()
     for needle in ("/opt/croprow-edge", "systemctl daemon-reload", "udevadm control --reload-rules",
-                   "croprow-edge.service", "99-realsense-libusb.rules", "croprow-edge.toml"):
+                   "croprow-edge.service", "99-realsense-libusb.rules", "croprow-edge.toml", 'edge-daemon" --check --config'):
         assert needle in text
 
 
