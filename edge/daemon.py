@@ -702,6 +702,24 @@ def listen_problem(endpoint: str) -> tuple[bool, str] | None:
     return None
 
 
+def privileged_port(endpoint: str) -> bool:
+    """Whether a ``tcp/HOST:PORT`` endpoint's port is below this host's ``net.ipv4.ip_unprivileged_port_start``
+    (1024 where it cannot be read): only root, or a process with CAP_NET_BIND_SERVICE, may listen on it.
+
+    >>> privileged_port("tcp/[::1]:7447"), privileged_port("udp/0.0.0.0:80"), privileged_port("tcp/not-a-port")
+    (False, False, False)
+    """
+    proto, _, addr = endpoint.partition("/")
+    port = addr.split("#")[0].rpartition(":")[2]
+    if proto != "tcp" or not port.isdigit():
+        return False
+    try:
+        start = int(Path("/proc/sys/net/ipv4/ip_unprivileged_port_start").read_text())
+    except (OSError, ValueError):
+        start = 1024
+    return int(port) < start
+
+
 def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
     """``--check``: the source as far as it can be tried without taking it from a running service, then
     ``check_report`` on stdout; the daemon's exit status for a source that cannot be opened."""
@@ -730,6 +748,10 @@ def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
         if problem is not None and problem[0]:
             return _fail(EXIT_UNAVAILABLE, f"zenoh: listen {e} cannot be bound on this host ({problem[1]})")
     taken = [e for e, problem in problems.items() if problem is not None]
+    low = [e for e, problem in problems.items() if problem is None and privileged_port(e)]
+    if low and os.geteuid() == 0:  # root binds them; the shipped unit (DynamicUser, no capabilities) cannot
+        report += (f"\n  listen    {', '.join(low)}: a privileged port, bound here as root; under the shipped unit "
+                   f"(DynamicUser, no capabilities) a start would exit {EXIT_UNAVAILABLE}")
     if taken:  # a note, not a failure: the check is also run beside the running service, which holds them
         report += (f"\n  listen    {', '.join(taken)} in use now: by this service if it runs, otherwise a start "
                    f"would exit {EXIT_UNAVAILABLE}")

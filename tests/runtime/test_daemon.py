@@ -243,6 +243,30 @@ def test_check_reports_what_would_run_and_opens_no_session(assets: dict[str, Pat
         assert p.returncode == code and p.stdout == "" and len(err) == 1 and word in p.stderr, (argv, p.stderr)
 
 
+def test_check_names_a_privileged_listen_port_the_unit_could_not_bind(assets: dict[str, Path]):
+    """A listen port below ``ip_unprivileged_port_start``: as root --check binds it, where the shipped unit
+    (DynamicUser, no capabilities) could not, so it says so (exit 0, a note); as another user it is exit 69."""
+    import os
+
+    from edge.daemon import listen_problem, privileged_port
+
+    port = next((p for p in range(1000, 900, -1) if privileged_port(f"tcp/127.0.0.1:{p}")), None)
+    if port is None:
+        pytest.skip("this host lets every user bind any port (net.ipv4.ip_unprivileged_port_start = 0)")
+    if os.geteuid() == 0:  # a port no process listens on now
+        port = next(p for p in range(port, 900, -1) if listen_problem(f"tcp/127.0.0.1:{p}") is None)
+    args = daemon_args("--check", "--replay", str(assets["frames"]), "--model", str(assets["model"]),
+                       "--listen", f"tcp/127.0.0.1:{port}")
+    p = subprocess.run(args, capture_output=True, text=True, timeout=60, env=clean_env())
+    if os.geteuid() != 0:
+        assert p.returncode == 69 and "cannot be bound" in p.stderr, p.stderr
+        return
+    assert p.returncode == 0, p.stderr
+    note = p.stdout.strip().splitlines()[-1]
+    assert note.split()[0] == "listen" and f"tcp/127.0.0.1:{port}: a privileged port" in note
+    assert "DynamicUser" in note and "would exit 69" in note
+
+
 def test_check_lists_cameras_without_opening_a_stream(assets: dict[str, Path], tmp_path: Path):
     """A camera config: the connected RealSense cameras are listed (none on a test machine) and no stream
     is opened; the mount line says when [steering.mount] was set."""
