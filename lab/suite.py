@@ -12,6 +12,9 @@ on every run) or a rendered set (``lab.render_set``: seed -> the same frames):
   the label's rows are moved as lines and redrawn at CRDLD's width;
 * rendered sets (maize, lettuce, late-growth beet, wide canopies, many narrow rows of tiny
   seedlings, dense weeds, other cameras): exact labels from the renderer;
+* the same rendered sets on real soil (``soil:maize``, ... ``soil:other-cameras``): every frame re-toned
+  (``lab.surface.retone``) with the soil and plant colours of one of the val images (the same one on every run),
+  its geometry, leaves, light and labels kept: other crops as a real field shows them, not as the renderer does;
 * held-out crops (``crop:onion``, ``crop:brassica``): rendered crops that no training profile renders
   (thin upright onion leaves in narrow rows, broad blue-green brassica plants far apart along the row), so
   they measure what the renders taught beyond the crops they showed.
@@ -111,10 +114,29 @@ def rendered_set(profile: str, count: int, root: Path) -> Path:
     return out
 
 
+def on_real_soil(items: list[tuple[np.ndarray, np.ndarray, str]], real: list[np.ndarray], profile: str
+                 ) -> list[tuple[np.ndarray, np.ndarray, str]]:
+    """``items`` (rendered image, label, name) re-toned by ``lab.surface.retone`` from the ``real`` images (those
+    ``lab.surface.references`` keeps, else all): frame k takes a reference fixed by k and ``profile``, mirrored
+    for odd k, so every run and every model sees the same frames."""
+    from zlib import crc32
+
+    from lab.surface import references, retone
+
+    refs = references(real) or list(range(len(real)))
+    off = crc32(profile.encode())
+    out = []
+    for k, (bgr, lab, name) in enumerate(items):
+        ref = real[refs[(off + 7 * k) % len(refs)]]
+        out.append((retone(bgr, ref[:, ::-1] if k % 2 else ref), lab, name))
+    return out
+
+
 def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rendered: int = 20,
               conditions: list[str] | None = None, render_dir: Path | None = None, progress: bool = True) -> dict:
     """Score every condition; write suite.json, report.md, suite.png into ``out_dir``; return the summary."""
-    rendered_names = [f"render:{p}" for p in RENDERED] + [f"crop:{p}" for p in HELD_OUT]
+    soil_names = [f"soil:{p}" for p in RENDERED]
+    rendered_names = [f"render:{p}" for p in RENDERED] + soil_names + [f"crop:{p}" for p in HELD_OUT]
     names = conditions or ["clean", *CONDITIONS, *rendered_names]
     unknown = [n for n in names if n != "clean" and n not in CONDITIONS and n not in rendered_names]
     if unknown:
@@ -128,7 +150,7 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
             print(f"edge-suite: {ip}: unreadable image or label, skipped", file=sys.stderr)
             continue
         base.append((it[0], it[1], ip.name))
-    if not base and any(n not in rendered_names for n in names):
+    if not base and any(n not in rendered_names or n in soil_names for n in names):
         raise FileNotFoundError(f"{data_dir}: no readable labelled images")
     ev = Evaluator(cfg, [cfg.tiling.mode], True, SIZE, 16 / 9)
     methods = ev.methods()
@@ -148,8 +170,11 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
                     it = load_item(ip, lp) if lp is not None else None
                     if it is not None:
                         items.append((it[0], it[1], ip.name))
-                group = "rendered" if name.startswith("render:") else "held-out crop"
+                group = {"render": "rendered", "soil": "rendered, real soil"}.get(name.split(":")[0], "held-out crop")
                 desc = f"edge-render-set --profile {prof} --count {rendered} --seed {RENDER_SEED}"
+                if name in soil_names:
+                    items = on_real_soil(items, [b for b, _, _ in base], prof)
+                    desc += f", each frame on the soil and plant colours of one of {len(base)} val images"
             elif name == "clean":
                 items, group, desc = base, "reference", "the val images as they are"
             else:

@@ -3,8 +3,11 @@
     python runs/candidates/compare.py runs/suite-shipped/suite.json runs/candidates/*/suite/suite.json
 
 "fails" counts the conditions that miss issue 15's suite targets: below the baseline's CRDA, below
-0.65, or greyscale below 0.70 (the held-out crops, crop:*, are not issue 15's conditions and are not counted). Then the mean and minimum CRDA over the conditions made from real val
-images, over the rendered sets and (where the reports have them) over the held-out crops (crop:*).
+0.65, or greyscale below 0.70 (the held-out crops, crop:*, are not issue 15's conditions and are not counted; nor,
+to keep the count comparable with the reports made before them, the rendered sets on real soil, soil:*, which are
+reported apart with how many are below the baseline). Then the mean and minimum CRDA over the conditions made from
+real val images, over the rendered sets and (where the reports have them) over the rendered sets on real soil and
+the held-out crops.
 """
 
 import json
@@ -38,17 +41,20 @@ def main(paths: list[str]) -> None:
     for cond, (_, base) in tables[0].items():
         vals = [t.get(cond, (None, None))[0] for t in tables]
         for i, v in enumerate(vals):
-            fails[i] += is_fail(cond, v, base) and not cond.startswith("crop:")  # held-out crops: reported apart
+            fails[i] += is_fail(cond, v, base) and not cond.startswith(("crop:", "soil:"))  # reported apart
         print(cond.ljust(22), " ".join(f"{v:12.3f}" if v is not None else "n/a".rjust(12) for v in vals), f"  {base:.3f}")
     print("fails".ljust(22), " ".join(f"{f:12d}" for f in fails))
     for n, t in zip(names, tables, strict=True):
-        real = [v[0] for k, v in t.items() if not k.startswith(("render:", "crop:"))]
+        real = [v[0] for k, v in t.items() if not k.startswith(("render:", "crop:", "soil:"))]
         ren = [v[0] for k, v in t.items() if k.startswith("render:")]
+        soil = [v[0] for k, v in t.items() if k.startswith("soil:") and v[0] is not None]
+        soil_below = sum(v[0] < v[1] for k, v in t.items() if k.startswith("soil:") and v[0] is not None)
         held = [v[0] for k, v in t.items() if k.startswith("crop:") and v[0] is not None]
         def stat(v: list[float]) -> str:
             return f"mean {np.mean(v):.4f} min {min(v):.3f}" if v else "none"
 
         print(f"{n[:12].ljust(12)} real-image conditions: {stat(real)}; rendered: {stat(ren)}"
+              + (f"; on real soil: {stat(soil)}, {soil_below} below the baseline" if soil else "")
               + (f"; held-out crops: {stat(held)}" if held else ""))
 
 

@@ -28,9 +28,9 @@ def _table_crda(path: Path) -> float:
 def _suite(path: Path) -> tuple[float, float, int]:
     """(real-image mean, rendered mean, fails) of an edge-suite suite.json."""
     table = crda_table(json.loads(path.read_text()))
-    real = [v for c, (v, _) in table.items() if not c.startswith(("render:", "crop:"))]
+    real = [v for c, (v, _) in table.items() if not c.startswith(("render:", "crop:", "soil:"))]
     ren = [v for c, (v, _) in table.items() if c.startswith("render:")]
-    fails = sum(is_fail(c, v, base) for c, (v, base) in table.items() if not c.startswith("crop:"))  # issue 15's
+    fails = sum(is_fail(c, v, base) for c, (v, base) in table.items() if not c.startswith(("crop:", "soil:")))  # issue 15's
     return float(np.mean(real)), float(np.mean(ren)), fails  # conditions only: the held-out crops are reported apart
 
 

@@ -69,3 +69,30 @@ def test_the_held_out_crops_are_in_no_training_profile() -> None:
         crops = {sample(np.random.default_rng([7, k]))[0].crop for k in range(300)}
         assert not crops & set(HELD_OUT), name
         assert "sugar_beet" in crops
+
+
+def test_the_rendered_crops_on_real_soil_are_the_same_frames_retoned_from_the_val_images(tiny_val: Path,
+                                                                                        tmp_path: Path) -> None:
+    """soil:lettuce scores render:lettuce's frames and labels, each frame on one val image's soil and plant
+    colours: the same reference every run, the frame itself changed (its soil is the reference's)."""
+    import numpy as np
+
+    from lab.suite import load_item, on_real_soil, rendered_set
+
+    args = ["--rendered", "2", "--render-dir", str(tmp_path / "r"), "--no-progress", "--threads", "1"]
+    assert main([str(tiny_val), "--out", str(tmp_path / "s"), "--conditions", "render:lettuce,soil:lettuce", *args]) == 0
+    s = json.loads((tmp_path / "s" / "suite.json").read_text())
+    rendered, soil = s["conditions"]
+    assert soil["group"] == "rendered, real soil" and soil["n_images"] == rendered["n_images"] == 2
+    assert soil["label_limit"] == rendered["label_limit"]  # the same labels
+    assert "val images" in soil["description"]
+    folder = rendered_set("lettuce", 2, tmp_path / "r")
+    from lab.evaluate import list_labelled
+
+    items = [(*load_item(i, lab), i.name) for i, lab in list_labelled(folder)]
+    real = [load_item(i, lab)[0] for i, lab in list_labelled(tiny_val)]
+    a, b = on_real_soil(items, real, "lettuce"), on_real_soil(items, real, "lettuce")
+    for (x, lx, _), (y, _, _), (orig, lo, _) in zip(a, b, items, strict=True):
+        assert np.array_equal(x, y) and np.array_equal(lx, lo)  # deterministic; labels untouched
+        assert np.abs(x.astype(int) - orig.astype(int)).mean() > 5  # the surface did change
+    assert main([str(tmp_path / "empty"), "--out", str(tmp_path / "e"), "--conditions", "soil:lettuce", *args]) == 2
