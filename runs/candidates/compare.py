@@ -31,9 +31,10 @@ def is_fail(condition: str, crda: float | None, baseline: float) -> bool:
 
 def main(paths: list[str]) -> None:
     tables = [crda_table(json.load(open(p))) for p in paths]
-    # runs/candidates/<name>/suite{,-full}/suite.json -> <name>; runs/sNN/suite-full-<name>/suite.json -> <name>;
+    # runs/candidates/<name>/suite{,-full,-soil,-heldout}/suite.json -> <name>; runs/sNN/suite-full-<name>/suite.json -> <name>;
     # runs/<report>/suite.json -> <report>
-    names = [q[-3] if len(q) >= 3 and q[-2] in ("suite", "suite-full") and q[-3] != "runs" else q[-2]
+    names = [q[-3] if len(q) >= 3 and q[-2].startswith("suite") and not q[-2].startswith("suite-full-")
+             and q[-3] not in ("runs", "candidates") else q[-2]
              for q in (p.split("/") for p in paths)]
     names = [n.removeprefix("suite-full-") or n for n in names]
     print("condition".ljust(22), " ".join(n[:12].rjust(12) for n in names), "  baseline")
