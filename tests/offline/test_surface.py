@@ -6,29 +6,10 @@ import doctest
 
 import cv2
 import numpy as np
+from support.surfaces import real_frame, stylised_render
 
 from lab import surface
 from lab.surface import retone
-
-
-def _render(shadow: bool = False) -> np.ndarray:
-    """A stylised frame: reddish soil with clods, three saturated green rows, optionally a hard cast shadow."""
-    rng = np.random.default_rng(0)
-    img = np.clip(np.array((50, 70, 130), np.float32) + rng.normal(0, 12, (128, 128, 1)), 0, 255)
-    for x in (24, 64, 104):
-        img[:, x - 4:x + 4] = (30, 190, 50)
-    if shadow:
-        img[:, :40] *= 0.35
-    return img.astype(np.uint8)
-
-
-def _real() -> np.ndarray:
-    """A 'real' frame: grey stony soil and yellow-green plants in two rows elsewhere than the render's."""
-    rng = np.random.default_rng(1)
-    img = np.clip(np.array((105, 112, 118), np.float32) + rng.normal(0, 20, (128, 128, 1)), 0, 255)
-    for x in (44, 86):
-        img[10:120, x - 3:x + 3] = (40, 165, 140)
-    return img.astype(np.uint8)
 
 
 def test_the_docstring_example_runs() -> None:
@@ -36,7 +17,7 @@ def test_the_docstring_example_runs() -> None:
 
 
 def test_soil_takes_the_references_colour_and_plants_stay_where_the_render_put_them() -> None:
-    render, real = _render(), _real()
+    render, real = stylised_render(), real_frame()
     out = retone(render, real)
     veg_in, veg_out = surface.vegetation(render), surface.vegetation(out)
     assert (veg_in & veg_out).sum() > 0.9 * veg_in.sum()  # the labelled rows are still vegetation
@@ -52,7 +33,7 @@ def test_soil_takes_the_references_colour_and_plants_stay_where_the_render_put_t
 
 
 def test_a_cast_shadow_keeps_its_sharp_edge_on_the_new_soil() -> None:
-    render, real = _render(shadow=True), _real()
+    render, real = stylised_render(shadow=True), real_frame()
     out = cv2.cvtColor(retone(render, real), cv2.COLOR_BGR2GRAY).astype(float)
     shade, lit = out[:, 5:15].mean(), out[:, 45:55].mean()
     assert shade < 0.5 * lit
@@ -61,9 +42,9 @@ def test_a_cast_shadow_keeps_its_sharp_edge_on_the_new_soil() -> None:
 
 
 def test_a_rendered_sky_is_kept() -> None:
-    render = _render()
+    render = stylised_render()
     render[:20] = (220, 170, 140)  # bright blue-grey sky along the top
-    out = retone(render, _real())
+    out = retone(render, real_frame())
     assert np.array_equal(out[:20], render[:20])
 
 
@@ -71,5 +52,5 @@ def test_references_leave_out_frames_the_plants_cover() -> None:
     coarse = np.clip(np.array((40, 170, 60)) + np.random.default_rng(2).normal(0, 15, (16, 16, 3)), 0, 255)
     leafy = cv2.resize(coarse.astype(np.uint8), (128, 128), interpolation=cv2.INTER_LINEAR)  # leaves edge to edge
     assert surface.vegetation(leafy).mean() > 0.3
-    assert surface.references([_real(), leafy, _real()]) == [0, 2]
+    assert surface.references([real_frame(), leafy, real_frame()]) == [0, 2]
 

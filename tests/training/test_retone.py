@@ -8,33 +8,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from support.surfaces import real_frame, stylised_render
 
 from export import retone
-
-
-def _render(shadow: bool = False) -> np.ndarray:
-    rng = np.random.default_rng(0)
-    img = np.clip(np.array((50, 70, 130), np.float32) + rng.normal(0, 12, (128, 128, 1)), 0, 255)
-    for x in (24, 64, 104):
-        img[:, x - 4:x + 4] = (30, 190, 50)
-    if shadow:
-        img[:, :40] *= 0.35
-    return img.astype(np.uint8)
-
-
-def _real() -> np.ndarray:
-    rng = np.random.default_rng(1)
-    img = np.clip(np.array((105, 112, 118), np.float32) + rng.normal(0, 20, (128, 128, 1)), 0, 255)
-    for x in (44, 86):
-        img[10:120, x - 3:x + 3] = (40, 165, 140)
-    return img.astype(np.uint8)
 
 
 def _set(root: Path, n: int) -> None:
     (root / "image").mkdir(parents=True)
     (root / "label").mkdir()
     for i in range(n):
-        cv2.imwrite(str(root / "image" / f"{i}.jpg"), _render(shadow=i % 2 == 1))
+        cv2.imwrite(str(root / "image" / f"{i}.jpg"), stylised_render(shadow=i % 2 == 1))
         cv2.imwrite(str(root / "label" / f"{i}.png"), np.zeros((128, 128), np.uint8))
 
 
@@ -42,7 +25,7 @@ def test_the_command_retones_a_seeded_share_links_the_rest_and_the_labels(tmp_pa
     _set(tmp_path / "r", 10)
     ref = tmp_path / "ref" / "image"
     ref.mkdir(parents=True)
-    cv2.imwrite(str(ref / "a.jpg"), _real())
+    cv2.imwrite(str(ref / "a.jpg"), real_frame())
     leafy = np.clip(np.array((40, 170, 60)) + np.random.default_rng(2).normal(0, 15, (128, 128, 3)), 0, 255)
     cv2.imwrite(str(ref / "b.jpg"), leafy.astype(np.uint8))  # plants cover the frame: not drawn
     args = ["--data", str(tmp_path / "r"), "--ref", str(tmp_path / "ref"), "--share", "0.5", "--seed", "3", "--no-progress"]
@@ -66,7 +49,7 @@ def test_bad_input_is_one_line_and_status_2(tmp_path: Path, capsys, case: str) -
     _set(tmp_path / "r", 2)
     ref = tmp_path / "ref"
     ref.mkdir()
-    cv2.imwrite(str(ref / "a.jpg"), _real())
+    cv2.imwrite(str(ref / "a.jpg"), real_frame())
     args = {"data": tmp_path / "r", "ref": ref, "out": tmp_path / "o"}
     extra: list[str] = []
     if case == "no-data":
