@@ -114,16 +114,17 @@ def rendered_set(profile: str, count: int, root: Path) -> Path:
     return out
 
 
-def on_real_soil(items: list[tuple[np.ndarray, np.ndarray, str]], real: list[np.ndarray], profile: str
-                 ) -> list[tuple[np.ndarray, np.ndarray, str]]:
-    """``items`` (rendered image, label, name) re-toned by ``lab.surface.retone`` from the ``real`` images (those
-    ``lab.surface.references`` keeps, else all): frame k takes a reference fixed by k and ``profile``, mirrored
-    for odd k, so every run and every model sees the same frames."""
+def on_real_soil(items: list[tuple[np.ndarray, np.ndarray, str]], real: list[np.ndarray], profile: str,
+                 refs: list[int] | None = None) -> list[tuple[np.ndarray, np.ndarray, str]]:
+    """``items`` (rendered image, label, name) re-toned by ``lab.surface.retone`` from the ``real`` images (the
+    indices ``refs``; default those ``lab.surface.references`` keeps, else all): frame k takes a reference fixed by
+    k and ``profile``, mirrored for odd k, so every run and every model sees the same frames."""
     from zlib import crc32
 
     from lab.surface import references, retone
 
-    refs = references(real) or list(range(len(real)))
+    if refs is None:
+        refs = references(real) or list(range(len(real)))
     off = crc32(profile.encode())
     out = []
     for k, (bgr, lab, name) in enumerate(items):
@@ -159,6 +160,7 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
         tmp = tempfile.TemporaryDirectory(prefix="edge-suite-")
         render_dir = Path(tmp.name)
     results: list[dict] = []
+    soil_refs: list[int] | None = None
     try:
         for name in tqdm(names, desc="edge-suite", disable=not progress, file=sys.stderr):
             t0 = time.time()
@@ -173,7 +175,11 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
                 group = {"render": "rendered", "soil": "rendered, real soil"}.get(name.split(":")[0], "held-out crop")
                 desc = f"edge-render-set --profile {prof} --count {rendered} --seed {RENDER_SEED}"
                 if name in soil_names:
-                    items = on_real_soil(items, [b for b, _, _ in base], prof)
+                    if soil_refs is None:  # which val images can lend their soil: found once for all soil:* sets
+                        from lab.surface import references
+
+                        soil_refs = references([b for b, _, _ in base]) or list(range(len(base)))
+                    items = on_real_soil(items, [b for b, _, _ in base], prof, soil_refs)
                     desc += f", each frame on the soil and plant colours of one of {len(base)} val images"
             elif name == "clean":
                 items, group, desc = base, "reference", "the val images as they are"
