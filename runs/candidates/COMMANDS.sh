@@ -420,3 +420,17 @@ python runs/s34/side_offset_eval.py gdq2=/work/cand/gdq2/models/croprow_unet_int
 bash runs/s34/round33.sh                        # trains gdmc1, scores it and gdmc1-50avg, held-out crops, canopy eval
 # round 34: the shipped recipe (sparse1's fine-tune, then the half soup with gd4) on gdm1's refitted labels
 bash runs/s34/round34.sh                        # trains sparsem1, scores it and gdsm-50avg, held-out crops, canopy eval
+# round 35: renders on a real field's surface (export.retone: half of each rendered set re-toned from CRDLD train)
+python -m export.retone --data /work/data/render-dr1 --ref ../shared/crdld/train --out /work/data/render-dr1-tone --share 0.5 --seed 1
+python -m export.retone --data /work/data/render-sparse1 --ref ../shared/crdld/train --out /work/data/render-sparse1-tone --share 0.5 --seed 1
+bash runs/s35/round35.sh                        # trains sparset1, scores it and gdst-50avg, held-out crops, surface eval
+bash runs/s35/surface_eval.sh gds-50avg=edge/models/croprow_unet_int8.onnx > runs/s35/surface-eval-gds.txt
+edge-suite ../shared/crdld/val --rendered 20 --render-dir /work/data/suite-render --out runs/s35/suite-full-gds   # + soil:*
+S=/work/cand; bash runs/s35/soil.sh sparset1=$S/sparset1/models/croprow_unet_int8.onnx \
+  sparse1=$S/sparse1/ship-models/croprow_unet_int8.onnx gdst-50avg=$S/gdst-50avg/models/croprow_unet_int8.onnx \
+  gdm1=$S/gdm1/models/croprow_unet_int8.onnx
+python3 runs/candidates/compare.py runs/s35/suite-full-gds/suite.json runs/candidates/{sparse1,sparset1,gdst-50avg,gdm1}/suite-soil/suite.json > runs/s35/soil-round35.txt
+# round 35 probe: a colour correction before the shipped model (grey world; CRDLD train's mean colour)
+WB=grey python runs/s35/greyworld_probe.py runs/s35/suite-full-gds-greyworld
+WB=ref python runs/s35/greyworld_probe.py runs/s35/suite-gds-refwb clean,wb-warm,wb-cool,dusk,render:lettuce,soil:lettuce,soil:maize
+python3 runs/candidates/compare.py runs/s35/suite-full-gds/suite.json runs/s35/suite-full-gds-greyworld/suite.json > runs/s35/compare-greyworld.txt
