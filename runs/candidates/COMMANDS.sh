@@ -434,3 +434,6 @@ python3 runs/candidates/compare.py runs/s35/suite-full-gds/suite.json runs/candi
 WB=grey python runs/s35/greyworld_probe.py runs/s35/suite-full-gds-greyworld
 WB=ref python runs/s35/greyworld_probe.py runs/s35/suite-gds-refwb clean,wb-warm,wb-cool,dusk,render:lettuce,soil:lettuce,soil:maize
 python3 runs/candidates/compare.py runs/s35/suite-full-gds/suite.json runs/s35/suite-full-gds-greyworld/suite.json > runs/s35/compare-greyworld.txt
+# round 35 probe: the grey-world correction trained in (gdq2's recipe), scored with it before the model
+bash <(grep -v '^#' runs/gdqg/COMMAND.txt)
+bash runs/s35/gdqg_score.sh

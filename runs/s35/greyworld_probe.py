@@ -5,7 +5,8 @@
 edge-suite on ../shared/crdld/val (the 20-frame rendered sets from /work/data/suite-render) with every image,
 after its condition, given per-channel gains (clipped to 0.6-1.6) before the model and the baseline see it:
 WB=grey makes the three channel means equal (grey world), WB=ref matches them to CRDLD train's mean colour
-(nearly grey: BGR 113.9, 113.5, 111.4), WB=none changes nothing. runs/s35/suite-full-gds-greyworld is
+(nearly grey: BGR 113.9, 113.5, 111.4), WB=none changes nothing; SUITE_ARGS adds edge-suite options (e.g. '--limit 20 --model M.onnx').
+runs/s35/suite-full-gds-greyworld is
 WB=grey over every condition; runs/s35/compare-greyworld.txt sets it beside runs/s35/suite-full-gds.
 """
 import os, sys
@@ -30,6 +31,6 @@ def predict(self, bgr, *a, **k):
         bgr = np.clip(bgr.astype(np.float32) * g, 0, 255).astype(np.uint8)
     return orig(self, bgr, *a, **k)
 Evaluator.predict = predict
-conds = ['--conditions', sys.argv[2]] if len(sys.argv) > 2 else []
+conds = (['--conditions', sys.argv[2]] if len(sys.argv) > 2 else []) + os.environ.get('SUITE_ARGS', '').split()
 sys.exit(suite.main(['../shared/crdld/val', '--out', sys.argv[1], *conds, '--rendered', '20',
                      '--render-dir', '/work/data/suite-render', '--no-progress']))
