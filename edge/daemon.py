@@ -673,6 +673,15 @@ def check_report(cfg: Config, info: ModelInfo, origin: str, source_note: str) ->
     ])
 
 
+def _tcp_host_port(endpoint: str) -> tuple[str, int] | None:
+    """(host, port) of a ``tcp/HOST:PORT`` or ``tcp/[V6]:PORT`` endpoint (a ``#`` suffix dropped), else None."""
+    proto, _, addr = endpoint.partition("/")
+    host, _, port = addr.split("#")[0].rpartition(":")
+    if proto != "tcp" or not port.isdigit() or not host:
+        return None
+    return host.strip("[]"), int(port)
+
+
 def listen_problem(endpoint: str) -> tuple[bool, str] | None:
     """What binding a ``tcp/HOST:PORT`` (or ``tcp/[V6]:PORT``) listen endpoint here would meet now: None when it
     can be bound; ``(False, why)`` when some process listens on it (a bind with SO_REUSEADDR, as a listener binds,
@@ -688,15 +697,14 @@ def listen_problem(endpoint: str) -> tuple[bool, str] | None:
     import errno
     import socket
 
-    proto, _, addr = endpoint.partition("/")
-    host, _, port = addr.split("#")[0].rpartition(":")
-    if proto != "tcp" or not port.isdigit() or not host:
+    parsed = _tcp_host_port(endpoint)
+    if parsed is None:
         return None
-    host = host.strip("[]")
+    host, port = parsed
     with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as sk:
         sk.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
-            sk.bind((host, int(port)))
+            sk.bind((host, port))
         except OSError as e:
             return e.errno != errno.EADDRINUSE, e.strerror or str(e)
     return None
@@ -709,15 +717,14 @@ def privileged_port(endpoint: str) -> bool:
     >>> privileged_port("tcp/[::1]:7447"), privileged_port("udp/0.0.0.0:80"), privileged_port("tcp/not-a-port")
     (False, False, False)
     """
-    proto, _, addr = endpoint.partition("/")
-    port = addr.split("#")[0].rpartition(":")[2]
-    if proto != "tcp" or not port.isdigit():
+    parsed = _tcp_host_port(endpoint)
+    if parsed is None:
         return False
     try:
         start = int(Path("/proc/sys/net/ipv4/ip_unprivileged_port_start").read_text())
     except (OSError, ValueError):
         start = 1024
-    return int(port) < start
+    return parsed[1] < start
 
 
 def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
@@ -748,8 +755,8 @@ def _check(cfg: Config, pipeline: RowPipeline, origin: str) -> int:
         if problem is not None and problem[0]:
             return _fail(EXIT_UNAVAILABLE, f"zenoh: listen {e} cannot be bound on this host ({problem[1]})")
     taken = [e for e, problem in problems.items() if problem is not None]
-    low = [e for e, problem in problems.items() if problem is None and privileged_port(e)]
-    if low and os.geteuid() == 0:  # root binds them; the shipped unit (DynamicUser, no capabilities) cannot
+    low = [e for e, problem in problems.items() if problem is None and privileged_port(e)] if os.geteuid() == 0 else []
+    if low:  # root binds them; the shipped unit (DynamicUser, no capabilities) cannot
         report += (f"\n  listen    {', '.join(low)}: a privileged port, bound here as root; under the shipped unit "
                    f"(DynamicUser, no capabilities) a start would exit {EXIT_UNAVAILABLE}")
     if taken:  # a note, not a failure: the check is also run beside the running service, which holds them

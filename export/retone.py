@@ -23,8 +23,8 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from export.data import _list_images
-from lab.surface import MAX_COVER, retone, vegetation
+from export.data import _list_images, load_images
+from lab.surface import MAX_COVER, references, retone
 
 
 def _link(link: Path, target: Path, is_dir: bool = False) -> None:
@@ -53,15 +53,14 @@ def main(argv: list[str] | None = None) -> int:
     if a.out.exists() and any(a.out.iterdir()):
         print(f"edge-retone: {a.out}: not empty (choose a new --out)", file=sys.stderr)
         return 2
-    frames, refs = _list_images(frames_dir), []
-    for p in _list_images(ref_dir):  # every reference read once, at 512 px, before anything is written
-        im = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if im is None:
-            print(f"edge-retone: {p}: unreadable image", file=sys.stderr)
-            return 2
-        im = cv2.resize(im, (512, 512), interpolation=cv2.INTER_AREA)
-        if vegetation(im).mean() <= a.max_cover:
-            refs.append((p.name, im))
+    try:  # every reference read once, at 512 px, before anything is written
+        real = load_images(ref_dir)
+    except ValueError as e:
+        print(f"edge-retone: {e}", file=sys.stderr)
+        return 2
+    names = [p.name for p in _list_images(ref_dir)]  # load_images' order
+    refs = [(names[i], real[i]) for i in references(list(real), a.max_cover)]
+    frames = _list_images(frames_dir)
     if not frames or not refs:
         print(f"edge-retone: {frames_dir if not frames else ref_dir}: no usable images", file=sys.stderr)
         return 2

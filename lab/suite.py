@@ -160,6 +160,7 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
         tmp = tempfile.TemporaryDirectory(prefix="edge-suite-")
         render_dir = Path(tmp.name)
     results: list[dict] = []
+    soil_real: list[np.ndarray] = []
     soil_refs: list[int] | None = None
     try:
         for name in tqdm(names, desc="edge-suite", disable=not progress, file=sys.stderr):
@@ -178,8 +179,9 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
                     if soil_refs is None:  # which val images can lend their soil: found once for all soil:* sets
                         from lab.surface import references
 
-                        soil_refs = references([b for b, _, _ in base]) or list(range(len(base)))
-                    items = on_real_soil(items, [b for b, _, _ in base], prof, soil_refs)
+                        soil_real = [b for b, _, _ in base]
+                        soil_refs = references(soil_real) or list(range(len(base)))
+                    items = on_real_soil(items, soil_real, prof, soil_refs)
                     desc += f", each frame on the soil and plant colours of one of {len(base)} val images"
             elif name == "clean":
                 items, group, desc = base, "reference", "the val images as they are"

@@ -58,7 +58,6 @@ def painted_soil(real: np.ndarray, veg: np.ndarray) -> np.ndarray:
     hole pixel takes the first soil pixel of the same image at a few shifts (sideways first, then along the rows),
     the rest Telea inpainting; then every pixel greener than the soil's median (CIE a*) is set to that median, so
     no trace of the reference's own rows is left where the render's labels do not put one."""
-    h, w = real.shape[:2]
     hole = cv2.dilate(veg.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     out, todo = real.copy(), hole.copy()
     for dx, dy in ((23, 0), (-23, 0), (47, 0), (-47, 0), (0, 31), (0, -31), (71, 17), (-71, -17)):
