@@ -437,3 +437,21 @@ python3 runs/candidates/compare.py runs/s35/suite-full-gds/suite.json runs/s35/s
 # round 35 probe: the grey-world correction trained in (gdq2's recipe), scored with it before the model
 bash <(grep -v '^#' runs/gdqg/COMMAND.txt)
 bash runs/s35/gdqg_score.sh
+# round 36 probe: a white balance measured on the soil alone, before the shipped model (no gate; gate 1.2)
+python runs/s36/soilwb_probe.py runs/s36/soilwb/suite "$(cat runs/s36/colour-conds.txt)"
+GATE=1.2 python runs/s36/soilwb_probe.py runs/s36/soilwb-gate12/suite clean,dusk,underexposed,wb-warm,wb-cool,render:maize,render:lettuce,render:beet-late,render:wide-canopy,render:narrow-rows,render:dense-weeds,render:other-cameras,soil:maize,soil:lettuce,soil:beet-late,soil:wide-canopy,soil:narrow-rows,soil:dense-weeds,soil:other-cameras,crop:onion,crop:brassica
+python3 runs/candidates/compare.py runs/s35/suite-full-gds/suite.json runs/s36/soilwb/suite/suite.json runs/s36/soilwb-gate12/suite/suite.json > runs/s36/compare-soilwb.txt
+# round 36: a mono-camera model on the fold stem (gdm1's recipe, every view grey), INT8 calibrated on grey frames
+bash <(grep -v '^#' runs/monom1/COMMAND.txt)
+python runs/s36/grey_val_iou.py runs/gds-50/best.pt /work/cand/parents/gdm1.pt
+python - <<'P'   # the unlabelled frames made grey, for the mono model's INT8 calibration
+import cv2; from pathlib import Path
+d = Path('/work/data/unlabelled-grey'); d.mkdir(exist_ok=True)
+for p in sorted(Path('../shared/crdld/unlabelled/image').iterdir()):
+    im = cv2.imread(str(p))
+    if im is not None:
+        cv2.imwrite(str(d / (p.stem + '.png')), cv2.cvtColor(cv2.cvtColor(im, cv2.COLOR_BGR2GRAY), cv2.COLOR_GRAY2BGR))
+P
+edge-export runs/monom1/best.pt --out /work/cand/monom1/models --calib /work/data/unlabelled-grey --val ../shared/crdld/val --val-limit 20 --name monom1 > runs/candidates/monom1/export.txt
+edge-eval ../shared/crdld/val --transform grey --model /work/cand/monom1/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/monom1/eval-val-grey --no-progress > runs/candidates/monom1/eval-val-grey.txt
+edge-suite ../shared/crdld/val --out runs/candidates/monom1/suite-grey --conditions clean,greyscale,nir-like --rendered 0 --model /work/cand/monom1/models/croprow_unet_int8.onnx --no-progress
