@@ -455,3 +455,16 @@ P
 edge-export runs/monom1/best.pt --out /work/cand/monom1/models --calib /work/data/unlabelled-grey --val ../shared/crdld/val --val-limit 20 --name monom1 > runs/candidates/monom1/export.txt
 edge-eval ../shared/crdld/val --transform grey --model /work/cand/monom1/models/croprow_unet_int8.onnx --mode tiles --no-baseline --out /work/cand/monom1/eval-val-grey --no-progress > runs/candidates/monom1/eval-val-grey.txt
 edge-suite ../shared/crdld/val --out runs/candidates/monom1/suite-grey --conditions clean,greyscale,nir-like --rendered 0 --model /work/cand/monom1/models/croprow_unet_int8.onnx --no-progress
+bash runs/candidates/score.sh monom1 --onnx /work/cand/monom1/models/croprow_unet_int8.onnx
+bash runs/s35/soil.sh monom1=/work/cand/monom1/models/croprow_unet_int8.onnx
+python3 runs/candidates/compare.py runs/candidates/gds-50avg/suite/suite.json runs/candidates/gdm1/suite/suite.json runs/candidates/monom1/suite/suite.json > runs/s36/compare-monom1.txt
+# round 36 probe: every suite frame made grey (a mono camera on the other crops), gds, gdm1, monom1
+for m in gds=edge/models/croprow_unet_int8.onnx gdm1=/work/cand/gdm1/models/croprow_unet_int8.onnx monom1=/work/cand/monom1/models/croprow_unet_int8.onnx; do
+  python runs/s36/grey_probe.py runs/s36/grey-${m%%=*}/suite "$(cat runs/s36/grey-conds.txt)" --model ${m#*=}; done
+python3 runs/candidates/compare.py runs/s36/grey-{gds,gdm1,monom1}/suite/suite.json > runs/s36/compare-grey.txt
+# round 36 soup: 0.7 gds + 0.3 monom1, BN averaged
+bash runs/candidates/mix.sh gdmo-30avg runs/gds-50/best.pt runs/monom1/best.pt 0.3 0
+bash runs/s35/soil.sh gdmo-30avg=/work/cand/gdmo-30avg/models/croprow_unet_int8.onnx
+python3 runs/candidates/compare.py runs/candidates/gds-50avg/suite/suite.json runs/candidates/monom1/suite/suite.json runs/candidates/gdmo-30avg/suite/suite.json > runs/s36/compare-gdmo.txt
+# round 36 analysis: where lettuce on real soil is lost; a lower rows threshold (runs/s36/threshold-share.txt has its commands)
+python runs/s36/lettuce_rows.py lettuce --real-soil > runs/s36/lettuce-rows.txt; python runs/s36/lettuce_rows.py lettuce >> runs/s36/lettuce-rows.txt
