@@ -235,6 +235,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                          "is widened and missing context layers start as the identity, computing the same function at the start; ignored when --out holds last.pt, which resumes)")
     ap.add_argument("--grey", type=float, default=AugmentSpec.grey,
                     help="probability of a greyscale training view (robustness to other cameras)")
+    ap.add_argument("--extra-grey", type=float, default=None,
+                    help="probability of a greyscale view for the --extra folders' views only (default: --grey), "
+                         "e.g. --grey 1.0 --extra-grey 0.4: CRDLD seen in luma only, the renders in colour")
     ap.add_argument("--val-transform", choices=["none", "grey"], default="none",
                     help="view val through this first (grey: luma only, as a mono camera), so that best.pt is the best "
                          "epoch for that camera (a model for mono cameras)")
@@ -317,6 +320,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.crop_aspect is not None and not _finite_range(args.crop_aspect):
         print("edge-train: --crop-aspect LO HI needs 0 < LO <= HI", file=sys.stderr)
+        return 2
+    if args.extra_grey is not None and not (args.extra and 0.0 <= args.extra_grey <= 1.0):
+        print(f"edge-train: --extra-grey {args.extra_grey}: must be a probability in [0, 1] and needs --extra folders",
+              file=sys.stderr)
         return 2
     if args.extra_aspect is not None and not (args.extra and _finite_range(args.extra_aspect)):
         print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders", file=sys.stderr)
@@ -435,6 +442,8 @@ def main(argv: list[str] | None = None) -> int:
         aug = dataclasses.replace(aug, crop_aspect=tuple(args.crop_aspect))
     # the --extra views (indices from n_main on) may crop at their own aspect; the same draws either way
     aug_extra = aug if args.extra_aspect is None else dataclasses.replace(aug, crop_aspect=tuple(args.extra_aspect))
+    if args.extra_grey is not None:  # and their own greyscale share
+        aug_extra = dataclasses.replace(aug_extra, grey=args.extra_grey)
     for epoch in range(start_epoch, args.epochs):
         rng = np.random.default_rng([args.seed, epoch])
         torch.manual_seed(args.seed * 1000 + epoch)

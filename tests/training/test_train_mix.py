@@ -101,6 +101,34 @@ def test_crop_aspect_sets_every_view_and_extra_aspect_overrides_the_extras(data:
     assert sorted(seen) == sorted([(0.5, 0.6)] * 6 + [(0.7, 0.7)] * 2)
 
 
+def test_extra_grey_sets_the_greyscale_share_of_the_extra_views_only(data: Path, tmp_path: Path, monkeypatch) -> None:
+    seen: list[float] = []
+    real = train.augment_appearance
+
+    def spy(img, spec, rng):
+        seen.append(spec.grey)
+        return real(img, spec, rng)
+
+    monkeypatch.setattr(train, "augment_appearance", spy)
+    out = tmp_path / "run"
+    assert train.main(["--data", str(data / "crdld"), "--extra", str(data / "extra"), "--extra-share", "0.25",
+                       "--grey", "1.0", "--extra-grey", "0.25", "--out", str(out), "--spec", "tiny", "--batch", "4",
+                       "--epochs", "1", "--no-progress", "--seed", "3"]) == 0
+    # 6 CRDLD views always grey, 2 extra views (a quarter of the epoch) grey a quarter of the time
+    assert sorted(seen) == [0.25] * 2 + [1.0] * 6
+    assert json.loads((out / "args.json").read_text())["extra_grey"] == 0.25
+
+
+@pytest.mark.parametrize("argv", [["--extra-grey", "1.5"], ["--extra-grey", "nan"], ["--extra-grey", "0.5", "--no-extra"]])
+def test_a_bad_extra_grey_is_refused(data: Path, tmp_path: Path, capsys, argv: list[str]) -> None:
+    extra = [] if "--no-extra" in argv else ["--extra", str(data / "extra")]
+    rc = train.main(["--data", str(data / "crdld"), *extra, *[a for a in argv if a != "--no-extra"],
+                     "--out", str(tmp_path / "r"), "--spec", "tiny", "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--extra-grey" in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()  # refused before anything is written
+
+
 @pytest.mark.parametrize("bad", [("0.8", "0.5"), ("0", "0.5"), ("0.5", "inf")])
 def test_a_bad_crop_aspect_is_refused(data: Path, tmp_path: Path, capsys, bad: tuple[str, str]) -> None:
     assert train.main(["--data", str(data / "crdld"), "--crop-aspect", *bad, "--out", str(tmp_path / "r"),
