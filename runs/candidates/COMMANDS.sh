@@ -468,3 +468,7 @@ bash runs/s35/soil.sh gdmo-30avg=/work/cand/gdmo-30avg/models/croprow_unet_int8.
 python3 runs/candidates/compare.py runs/candidates/gds-50avg/suite/suite.json runs/candidates/monom1/suite/suite.json runs/candidates/gdmo-30avg/suite/suite.json > runs/s36/compare-gdmo.txt
 # round 36 analysis: where lettuce on real soil is lost; a lower rows threshold (runs/s36/threshold-share.txt has its commands)
 python runs/s36/lettuce_rows.py lettuce --real-soil > runs/s36/lettuce-rows.txt; python runs/s36/lettuce_rows.py lettuce >> runs/s36/lettuce-rows.txt
+# round 36: CRDLD views grey, renders in colour (edge-train --extra-grey); on the hand labels, then on gdm1's
+bash runs/s36/round36.sh       # waits for gdgc1 (bash <(grep -v '^#' runs/gdgc1/COMMAND.txt)), scores it and its half soup with gds
+bash runs/s36/round36b.sh      # trains gdgcm1, scores it and its half soup with gds
+python3 runs/s32/lever_table.py gds-50avg gdq2 gdgc1 gdgc1-50avg gdgcm1 gdgcm1-50avg monom1 gdmo-30avg > runs/s36/lever-table-round36.md
