@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from export.data import _list_images, load_images
+from export.data import _list_images, _read_image
 from lab.surface import MAX_COVER, references, retone
 
 
@@ -53,13 +53,13 @@ def main(argv: list[str] | None = None) -> int:
     if a.out.exists() and any(a.out.iterdir()):
         print(f"edge-retone: {a.out}: not empty (choose a new --out)", file=sys.stderr)
         return 2
+    paths = _list_images(ref_dir)
     try:  # every reference read once, at 512 px, before anything is written
-        real = load_images(ref_dir)
+        real = [_read_image(p, 512) for p in paths]
     except ValueError as e:
         print(f"edge-retone: {e}", file=sys.stderr)
         return 2
-    names = [p.name for p in _list_images(ref_dir)]  # load_images' order
-    refs = [(names[i], real[i]) for i in references(list(real), a.max_cover)]
+    refs = [(paths[i].name, real[i]) for i in references(real, a.max_cover)]
     frames = _list_images(frames_dir)
     if not frames or not refs:
         print(f"edge-retone: {frames_dir if not frames else ref_dir}: no usable images", file=sys.stderr)

@@ -185,14 +185,16 @@ def add_field_augment_args(ap: argparse.ArgumentParser, views: str) -> None:
 
 
 FIELD_PROBABILITIES = ("grey", "mount", "hard_sun", "camera")
+OPTIONAL_PROBABILITIES = ("extra_grey",)  # edge-train only; None when not given
 
 
 def probability_error(args: argparse.Namespace) -> str | None:
-    """One line naming the first of ``--grey``, ``--mount``, ``--hard-sun``, ``--camera`` outside [0, 1]
-    (NaN included), for edge-train and edge-soup to print before they load anything; None when all are in range."""
-    for flag in FIELD_PROBABILITIES:
-        v = getattr(args, flag)
-        if not 0.0 <= v <= 1.0:
+    """One line naming the first of ``--grey``, ``--mount``, ``--hard-sun``, ``--camera`` (and ``--extra-grey``
+    where given) outside [0, 1] (NaN included), for edge-train and edge-soup to print before they load anything;
+    None when all are in range."""
+    for flag in (*FIELD_PROBABILITIES, *OPTIONAL_PROBABILITIES):
+        v = getattr(args, flag, None)
+        if v is not None and not 0.0 <= v <= 1.0:
             return f"--{flag.replace('_', '-')} {v}: must be a probability in [0, 1]"
     return None
 
@@ -321,9 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.crop_aspect is not None and not _finite_range(args.crop_aspect):
         print("edge-train: --crop-aspect LO HI needs 0 < LO <= HI", file=sys.stderr)
         return 2
-    if args.extra_grey is not None and not (args.extra and 0.0 <= args.extra_grey <= 1.0):
-        print(f"edge-train: --extra-grey {args.extra_grey}: must be a probability in [0, 1] and needs --extra folders",
-              file=sys.stderr)
+    if args.extra_grey is not None and not args.extra:
+        print("edge-train: --extra-grey needs --extra folders", file=sys.stderr)
         return 2
     if args.extra_aspect is not None and not (args.extra and _finite_range(args.extra_aspect)):
         print("edge-train: --extra-aspect LO HI needs 0 < LO <= HI and --extra folders", file=sys.stderr)

@@ -114,6 +114,13 @@ def rendered_set(profile: str, count: int, root: Path) -> Path:
     return out
 
 
+def soil_references(real: list[np.ndarray]) -> list[int]:
+    """Indices of the ``real`` images that can lend their soil (``lab.surface.references``), else all of them."""
+    from lab.surface import references
+
+    return references(real) or list(range(len(real)))
+
+
 def on_real_soil(items: list[tuple[np.ndarray, np.ndarray, str]], real: list[np.ndarray], profile: str,
                  refs: list[int] | None = None) -> list[tuple[np.ndarray, np.ndarray, str]]:
     """``items`` (rendered image, label, name) re-toned by ``lab.surface.retone`` from the ``real`` images (the
@@ -121,10 +128,10 @@ def on_real_soil(items: list[tuple[np.ndarray, np.ndarray, str]], real: list[np.
     k and ``profile``, mirrored for odd k, so every run and every model sees the same frames."""
     from zlib import crc32
 
-    from lab.surface import references, retone
+    from lab.surface import retone
 
     if refs is None:
-        refs = references(real) or list(range(len(real)))
+        refs = soil_references(real)
     off = crc32(profile.encode())
     out = []
     for k, (bgr, lab, name) in enumerate(items):
@@ -177,10 +184,8 @@ def run_suite(data_dir: Path, out_dir: Path, cfg, limit: int | None = None, rend
                 desc = f"edge-render-set --profile {prof} --count {rendered} --seed {RENDER_SEED}"
                 if name in soil_names:
                     if soil_refs is None:  # which val images can lend their soil: found once for all soil:* sets
-                        from lab.surface import references
-
                         soil_real = [b for b, _, _ in base]
-                        soil_refs = references(soil_real) or list(range(len(base)))
+                        soil_refs = soil_references(soil_real)
                     items = on_real_soil(items, soil_real, prof, soil_refs)
                     desc += f", each frame on the soil and plant colours of one of {len(base)} val images"
             elif name == "clean":

@@ -6,20 +6,11 @@ camera would see them (the suite itself has greyscale only for the val images).
 """
 import sys
 
+from probe_suite import run
+
 from export.conditions import greyscale
-from lab import suite
-from lab.evaluate import Evaluator
 
-orig = Evaluator.predict
-
-
-def predict(self, bgr, *a, **k):
-    return orig(self, greyscale(bgr), *a, **k)
-
-
-Evaluator.predict = predict
 args = sys.argv[1:]
 out, rest = args[0], args[1:]
-conds = ["--conditions", rest.pop(0)] if rest and not rest[0].startswith("--") else []
-sys.exit(suite.main(["../shared/crdld/val", "--out", out, *conds, *rest, "--rendered", "20",
-                     "--render-dir", "/work/data/suite-render", "--no-progress"]))
+conditions = rest.pop(0) if rest and not rest[0].startswith("--") else None
+sys.exit(run(greyscale, out, conditions, rest))

@@ -20,9 +20,8 @@ prof = sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("--") els
 folder = suite.rendered_set(prof, 20, Path("/work/data/suite-render"))
 items = [(*load_item(ip, lp), ip.name) for ip, lp in list_labelled(folder)]
 if "--real-soil" in sys.argv:
-    from lab.surface import references
     base = [load_item(ip, lp)[0] for ip, lp in list_labelled(Path("../shared/crdld/val"))]
-    items = suite.on_real_soil(items, base, prof, references(base) or None)
+    items = suite.on_real_soil(items, base, prof)
 ev = Evaluator(load_config(None), ["tiles"], True, 512, 16 / 9)
 v = np.arange(256, 512, dtype=float)
 acc = {}

@@ -19,9 +19,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from lab import suite
-from lab.evaluate import Evaluator
+from probe_suite import run
 
 LO = float(os.environ.get("GAIN_LO", 0.7))
 HI = float(os.environ.get("GAIN_HI", 1.43))
@@ -56,21 +54,18 @@ def reference() -> np.ndarray:
 
 REF = reference()
 print("CRDLD train soil mean BGR", np.round(REF, 1), file=sys.stderr)
-orig = Evaluator.predict
 
 
-def predict(self, bgr, *a, **k):
+def balance(bgr: np.ndarray) -> np.ndarray:
+    """The frame with its soil's mean colour moved onto REF (or as it is: see the module docstring)."""
     px, share = soil_pixels(bgr)
-    if px is not None and share >= MIN_SOIL:
-        m = px.mean(0) + 1e-3
-        g = np.clip(REF * (m.sum() / REF.sum()) / m, LO, HI)
-        if float(np.abs(np.log(g)).max()) < np.log(GATE):
-            return orig(self, bgr, *a, **k)
-        bgr = np.clip(bgr.astype(np.float32) * g, 0, 255).astype(np.uint8)
-    return orig(self, bgr, *a, **k)
+    if px is None or share < MIN_SOIL:
+        return bgr
+    m = px.mean(0) + 1e-3
+    g = np.clip(REF * (m.sum() / REF.sum()) / m, LO, HI)
+    if float(np.abs(np.log(g)).max()) < np.log(GATE):
+        return bgr
+    return np.clip(bgr.astype(np.float32) * g, 0, 255).astype(np.uint8)
 
 
-Evaluator.predict = predict
-conds = (["--conditions", sys.argv[2]] if len(sys.argv) > 2 else []) + os.environ.get("SUITE_ARGS", "").split()
-sys.exit(suite.main(["../shared/crdld/val", "--out", sys.argv[1], *conds, "--rendered", "20",
-                     "--render-dir", "/work/data/suite-render", "--no-progress"]))
+sys.exit(run(balance, sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None, os.environ.get("SUITE_ARGS", "").split()))
